@@ -1,0 +1,311 @@
+//! The fixed-rate closed loop (docs/algorithm.md, sections 5-8): the controller runs every
+//! `1 / rate_hz` seconds with its output held (zero-order hold) while the plant is integrated by
+//! RK4 sub-steps; every sample goes to a [`Recorder`], and a flight that leaves the envelope
+//! stops with its data up to then.
+
+use nalgebra::Vector3;
+
+use crate::controller::{Controller, Diagnostics};
+use crate::disturbance::Disturbances;
+use crate::dynamics::{state_derivative, External, State};
+use crate::error::{finite, positive, CoreError};
+use crate::integrator::rk4_substeps;
+use crate::math::round;
+use crate::params::QuadParams;
+use crate::trajectory::{AnyTrajectory, Trajectory};
+
+/// Most control periods one flight may have (1e8: over a day at 1 kHz).
+pub const MAX_STEPS: u64 = 100_000_000;
+
+/// Everything a flight needs except the controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flight {
+    pub params: QuadParams,
+    pub trajectory: AnyTrajectory,
+    pub initial_state: State,
+    pub disturbances: Disturbances,
+    /// Whether the uncertainty `Delta` of eq. (12) acts.
+    pub uncertainty: bool,
+    pub rate_hz: f64,
+    /// RK4 steps per control period.
+    pub substeps: usize,
+    pub duration: f64,
+}
+
+impl Flight {
+    pub fn validate(&self) -> Result<Self, CoreError> {
+        self.params.validate()?;
+        self.disturbances.validate()?;
+        positive("rate_hz", self.rate_hz)?;
+        positive("duration", self.duration)?;
+        for v in self.initial_state.iter() {
+            finite("initial_state", *v)?;
+        }
+        if self.substeps == 0 || self.substeps > 1000 {
+            return Err(CoreError::Invalid {
+                field: "substeps",
+                reason: "must be an integer in [1, 1000]",
+            });
+        }
+        let steps = round(self.duration * self.rate_hz);
+        if !(1.0..=MAX_STEPS as f64).contains(&steps) {
+            return Err(CoreError::OutOfRange {
+                field: "duration",
+                value: self.duration,
+                allowed: "such that 1 <= round(duration * rate_hz) <= 1e8",
+            });
+        }
+        if let Some(v) = check_envelope(&self.initial_state) {
+            return Err(CoreError::OutOfRange {
+                field: "initial_state",
+                value: v.value,
+                allowed: "inside the flight envelope (|phi|, |theta| <= 1.5 rad, ...)",
+            });
+        }
+        Ok(*self)
+    }
+
+    /// Control periods `N = round(duration * rate_hz)`; a flight records `N + 1` samples.
+    pub fn steps(&self) -> u64 {
+        round(self.duration * self.rate_hz) as u64
+    }
+
+    /// Control period `h` (s).
+    pub fn period(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+
+    /// Integrate the plant over control period `k` (from `t = k h`) under control `u` and the
+    /// disturbance force/torque held over the period.
+    pub fn plant_step(&self, s: &State, k: u64, u: &[f64; 4], force: Vector3<f64>, torque: Vector3<f64>) -> State {
+        let h = self.period();
+        let ext = External {
+            force,
+            torque,
+            uncertainty: self.uncertainty,
+        };
+        let p = self.params;
+        let mut f = |t: f64, x: &State| state_derivative(t, x, u, &p, &ext);
+        rk4_substeps(&mut f, k as f64 * h, s, h, self.substeps)
+    }
+}
+
+/// The bound a state crossed when it left the flight envelope.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Violation {
+    /// State index 0..12, or 12 for the control output.
+    pub index: usize,
+    pub value: f64,
+    /// The bound on `|value|` (NaN for a non-finite value).
+    pub bound: f64,
+}
+
+/// Envelope bounds on `|x|` for each of the 12 states (docs/algorithm.md, section 8).
+pub const ENVELOPE: [f64; 12] = [
+    1000.0, 1000.0, 1000.0, 1.5, 1.5, 100.0, 100.0, 100.0, 100.0, 500.0, 500.0, 500.0,
+];
+
+/// The first state component outside the envelope, if any.
+pub fn check_envelope(s: &State) -> Option<Violation> {
+    for (i, (&v, &bound)) in s.iter().zip(ENVELOPE.iter()).enumerate() {
+        if !v.is_finite() {
+            return Some(Violation {
+                index: i,
+                value: v,
+                bound: f64::NAN,
+            });
+        }
+        if v.abs() > bound {
+            return Some(Violation { index: i, value: v, bound });
+        }
+    }
+    None
+}
+
+/// How a flight ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    Completed,
+    Diverged,
+}
+
+/// The end of a flight: status, the time of the last recorded sample, how many samples were
+/// recorded, and for a diverged flight the bound crossed and when.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    pub status: Status,
+    pub t_end: f64,
+    pub samples: u64,
+    pub violation: Option<Violation>,
+    /// Time at which the violating state was reached (for `Diverged`).
+    pub t_violation: f64,
+}
+
+/// One recorded sample of a flight.
+#[derive(Debug, Clone, Copy)]
+pub struct Sample<'a> {
+    pub k: u64,
+    pub t: f64,
+    pub state: &'a State,
+    /// `[xi_r, eta_r, xi_r_d, eta_r_d]`: the state's layout, with the filtered attitude references.
+    pub reference: [f64; 12],
+    /// `[T, tau1, tau2, tau3]` applied from this sample on.
+    pub control: [f64; 4],
+    pub diagnostics: &'a Diagnostics,
+    /// Noise (N, N m) applied over the period that starts here (zero at the last sample).
+    pub noise: [f64; 6],
+}
+
+/// Receives every sample of a flight, in order.
+pub trait Recorder {
+    fn record(&mut self, sample: &Sample<'_>);
+}
+
+/// A recorder that keeps nothing (for timing and for loops that only need the outcome).
+pub struct Discard;
+impl Recorder for Discard {
+    #[inline]
+    fn record(&mut self, _sample: &Sample<'_>) {}
+}
+
+impl<A: Recorder, B: Recorder> Recorder for (A, B) {
+    #[inline]
+    fn record(&mut self, sample: &Sample<'_>) {
+        self.0.record(sample);
+        self.1.record(sample);
+    }
+}
+
+/// Fly `flight` with `controller` (reset first), sending every sample to `recorder`.
+pub fn fly<C: Controller, R: Recorder>(flight: &Flight, controller: &mut C, recorder: &mut R) -> Outcome {
+    let n = flight.steps();
+    let h = flight.period();
+    let mut s = flight.initial_state;
+    controller.reset();
+    let mut k: u64 = 0;
+    loop {
+        let t = k as f64 * h;
+        let r = flight.trajectory.sample(t);
+        let u = controller.update(t, &s, &r);
+        if u.iter().any(|x| !x.is_finite()) {
+            return diverged(k, h, t, Violation { index: 12, value: f64::NAN, bound: f64::NAN });
+        }
+        let noise = if k < n { flight.disturbances.noise_at(k) } else { [0.0; 6] };
+        let d = controller.diagnostics();
+        recorder.record(&Sample {
+            k,
+            t,
+            state: &s,
+            reference: [
+                r.pos[0], r.pos[1], r.pos[2], d.eta_r[0], d.eta_r[1], d.eta_r[2], r.vel[0], r.vel[1], r.vel[2],
+                d.eta_r_d[0], d.eta_r_d[1], d.eta_r_d[2],
+            ],
+            control: u,
+            diagnostics: d,
+            noise,
+        });
+        if k == n {
+            return Outcome {
+                status: Status::Completed,
+                t_end: t,
+                samples: k + 1,
+                violation: None,
+                t_violation: f64::NAN,
+            };
+        }
+        let (force, torque) = flight.disturbances.at(t, &noise);
+        s = flight.plant_step(&s, k, &u, force, torque);
+        if let Some(v) = check_envelope(&s) {
+            return diverged(k + 1, h, t, v);
+        }
+        k += 1;
+    }
+}
+
+fn diverged(samples: u64, h: f64, t_last: f64, v: Violation) -> Outcome {
+    Outcome {
+        status: Status::Diverged,
+        t_end: if samples == 0 { 0.0 } else { (samples - 1) as f64 * h },
+        samples,
+        violation: Some(v),
+        t_violation: if v.index == 12 { t_last } else { samples as f64 * h },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::{AnyController, ControllerKind, Gains};
+    use crate::trajectory::Harmonic;
+
+    pub(crate) fn paper_4_1() -> Flight {
+        let mut s0 = State::zeros();
+        s0.as_mut_slice()[..6].copy_from_slice(&[0.45, 0.05, 0.45, 0.1, 0.1, 0.1]);
+        Flight {
+            params: QuadParams::default(),
+            trajectory: AnyTrajectory::Harmonic(Harmonic::paper_4_1()),
+            initial_state: s0,
+            disturbances: Disturbances::paper_steps(),
+            uncertainty: true,
+            rate_hz: 1000.0,
+            substeps: 1,
+            duration: 40.0,
+        }
+    }
+
+    struct Errors {
+        max_after: f64,
+        samples: u64,
+    }
+    impl Recorder for Errors {
+        fn record(&mut self, s: &Sample<'_>) {
+            self.samples += 1;
+            if s.t >= 8.0 {
+                let e = ((s.reference[0] - s.state[0]).powi(2)
+                    + (s.reference[1] - s.state[1]).powi(2)
+                    + (s.reference[2] - s.state[2]).powi(2))
+                .sqrt();
+                self.max_after = self.max_after.max(e);
+            }
+        }
+    }
+
+    #[test]
+    fn example_4_1_tracks_with_the_proposed_controller() {
+        let flight = paper_4_1().validate().unwrap();
+        let mut c = AnyController::new(ControllerKind::RbfnnIntSmc, &flight.params, &Gains::default(), 1000.0).unwrap();
+        let mut rec = Errors { max_after: 0.0, samples: 0 };
+        let out = fly(&flight, &mut c, &mut rec);
+        assert_eq!(out.status, Status::Completed);
+        assert_eq!(rec.samples, 40_001);
+        assert_eq!(out.t_end, 40.0);
+        assert!(rec.max_after < 0.2, "position error after 8 s reaches {} m", rec.max_after);
+    }
+
+    #[test]
+    fn a_diverging_flight_stops_with_its_time() {
+        let flight = paper_4_1();
+        let gains = Gains { kv: 1e6, ..Gains::default() };
+        let mut c = AnyController::new(ControllerKind::PdIntSmc, &flight.params, &gains, 1000.0).unwrap();
+        let mut rec = Errors { max_after: 0.0, samples: 0 };
+        let out = fly(&flight, &mut c, &mut rec);
+        assert_eq!(out.status, Status::Diverged);
+        assert!(out.violation.is_some());
+        assert_eq!(out.samples, rec.samples);
+        assert!(out.t_end < 40.0);
+    }
+
+    #[test]
+    fn envelope_and_validation() {
+        let mut s = State::zeros();
+        assert!(check_envelope(&s).is_none());
+        s[4] = 1.6;
+        assert_eq!(check_envelope(&s).unwrap().index, 4);
+        s[4] = f64::NAN;
+        assert!(check_envelope(&s).unwrap().bound.is_nan());
+        let bad = Flight { rate_hz: 0.0, ..paper_4_1() };
+        assert_eq!(bad.validate().unwrap_err().field(), "rate_hz");
+        let bad = Flight { substeps: 0, ..paper_4_1() };
+        assert_eq!(bad.validate().unwrap_err().field(), "substeps");
+    }
+}

@@ -1,0 +1,97 @@
+//! Gains of every controller, with the paper's values as defaults (docs/algorithm.md, 9 and 11).
+
+use crate::error::{finite, positive, CoreError};
+
+/// All gains. Proposed controller: `lam` (Lambda, eq. 14), `kv` (K_v, eq. 20), `adapt` (A,
+/// eq. 21), `sigma`, `centers` (eq. 18), `k_w, rho_w, a_w` (eqs. 27, 31 and the outer
+/// sigmoid), `k_n, rho_n, a_n` (eqs. 29, 32 and the inner sigmoid). Command filter:
+/// `filter_wn` (rad/s), `filter_zeta`. Thrust floor: `thrust_min_ratio * m g`. Baselines:
+/// `bs_k1, bs_k2, bs_lambda` (backstepping) and `hinf_w1, hinf_w2, hinf_w3, hinf_wu`
+/// (nonlinear H-infinity weights).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gains {
+    pub lam: f64,
+    pub kv: f64,
+    pub adapt: f64,
+    pub sigma: f64,
+    pub centers: [f64; 7],
+    pub k_w: f64,
+    pub rho_w: f64,
+    pub a_w: f64,
+    pub k_n: f64,
+    pub rho_n: f64,
+    pub a_n: f64,
+    pub filter_wn: f64,
+    pub filter_zeta: f64,
+    pub thrust_min_ratio: f64,
+    pub bs_k1: f64,
+    pub bs_k2: f64,
+    pub bs_lambda: f64,
+    pub hinf_w1: f64,
+    pub hinf_w2: f64,
+    pub hinf_w3: f64,
+    pub hinf_wu: f64,
+}
+
+impl Default for Gains {
+    fn default() -> Self {
+        Self {
+            lam: 3.0,
+            kv: 15.0,
+            adapt: 100.0,
+            sigma: 5.0,
+            centers: [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5],
+            k_w: 100.0,
+            rho_w: 5.0,
+            a_w: 500.0,
+            k_n: 20.0,
+            rho_n: 25.0,
+            a_n: 10.0,
+            filter_wn: 50.0,
+            filter_zeta: 1.0,
+            thrust_min_ratio: 0.05,
+            bs_k1: 4.0,
+            bs_k2: 11.0,
+            bs_lambda: 2.0,
+            hinf_w1: 1.0,
+            hinf_w2: 20.0,
+            hinf_w3: 50.0,
+            hinf_wu: 0.5,
+        }
+    }
+}
+
+impl Gains {
+    /// Every gain must be finite and positive; the centers finite.
+    pub fn validate(&self) -> Result<Self, CoreError> {
+        let named = [
+            ("gains.lam", self.lam),
+            ("gains.kv", self.kv),
+            ("gains.adapt", self.adapt),
+            ("gains.sigma", self.sigma),
+            ("gains.k_w", self.k_w),
+            ("gains.rho_w", self.rho_w),
+            ("gains.a_w", self.a_w),
+            ("gains.k_n", self.k_n),
+            ("gains.rho_n", self.rho_n),
+            ("gains.a_n", self.a_n),
+            ("gains.filter_wn", self.filter_wn),
+            ("gains.filter_zeta", self.filter_zeta),
+            ("gains.thrust_min_ratio", self.thrust_min_ratio),
+            ("gains.bs_k1", self.bs_k1),
+            ("gains.bs_k2", self.bs_k2),
+            ("gains.bs_lambda", self.bs_lambda),
+            ("gains.hinf_w1", self.hinf_w1),
+            ("gains.hinf_w2", self.hinf_w2),
+            ("gains.hinf_w3", self.hinf_w3),
+            ("gains.hinf_wu", self.hinf_wu),
+        ];
+        for (field, v) in named {
+            positive(field, v)?;
+        }
+        for c in self.centers {
+            finite("gains.centers", c)?;
+        }
+        Ok(*self)
+    }
+}

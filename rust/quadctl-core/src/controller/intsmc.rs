@@ -1,0 +1,75 @@
+//! The double-loop integral sliding mode attitude law (eqs. 27-32, docs/algorithm.md 9.5-9.6).
+
+use nalgebra::Vector3;
+
+use super::attitude_reference::AttitudeRef;
+use super::hierarchical::AttitudeLaw;
+use super::{sigmoid, sigmoid_slope, Gains};
+use crate::dynamics::{attitude, attitude_rate, coriolis_matrix, mass_matrix, State};
+use crate::params::QuadParams;
+
+/// Outer loop: surface `s_w = eta_err + k_w int eta_err` (27) and virtual rate `v` (31);
+/// inner loop: surface `s_n = v_err + k_n int v_err` (29) and torque (32). The sign functions
+/// are the sigmoids `sig_{a_w}`, `sig_{a_n}`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IntSmcAttitude {
+    k_w: f64,
+    rho_w: f64,
+    a_w: f64,
+    k_n: f64,
+    rho_n: f64,
+    a_n: f64,
+    /// `int eta_err dt` of eq. (27).
+    pub int_w: Vector3<f64>,
+    /// `int v_err dt` of eq. (29).
+    pub int_n: Vector3<f64>,
+}
+
+impl IntSmcAttitude {
+    pub fn new(g: &Gains) -> Self {
+        Self {
+            k_w: g.k_w,
+            rho_w: g.rho_w,
+            a_w: g.a_w,
+            k_n: g.k_n,
+            rho_n: g.rho_n,
+            a_n: g.a_n,
+            int_w: Vector3::zeros(),
+            int_n: Vector3::zeros(),
+        }
+    }
+}
+
+impl AttitudeLaw for IntSmcAttitude {
+    fn reset(&mut self) {
+        self.int_w = Vector3::zeros();
+        self.int_n = Vector3::zeros();
+    }
+
+    fn torque(&mut self, r: &AttitudeRef, s: &State, p: &QuadParams, h: f64) -> Vector3<f64> {
+        let eta = attitude(s);
+        let eta_d = attitude_rate(s);
+        // Outer loop (27), (31), and the exact derivative of (31) (paper-notes.md).
+        let e = r.eta - eta;
+        let s_w = e + self.int_w * self.k_w;
+        let s_w_d = r.eta_d - eta_d + e * self.k_w;
+        let mut v = r.eta_d + e * self.k_w;
+        let mut v_d = r.eta_dd + (r.eta_d - eta_d) * self.k_w;
+        for i in 0..3 {
+            v[i] += self.rho_w * sigmoid(s_w[i], self.a_w);
+            v_d[i] += self.rho_w * sigmoid_slope(s_w[i], self.a_w) * s_w_d[i];
+        }
+        self.int_w += e * h;
+        // Inner loop (29), (32).
+        let ev = v - eta_d;
+        let s_n = ev + self.int_n * self.k_n;
+        let m = mass_matrix(&eta, p);
+        let c = coriolis_matrix(&eta, &eta_d, p);
+        let mut tau = m * (v_d + ev * self.k_n) + c * eta_d;
+        for i in 0..3 {
+            tau[i] += self.rho_n * sigmoid(s_n[i], self.a_n);
+        }
+        self.int_n += ev * h;
+        tau
+    }
+}

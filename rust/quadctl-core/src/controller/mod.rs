@@ -1,0 +1,211 @@
+//! The controllers: one interface ([`Controller`]) and the hierarchical structure every
+//! controller of the paper shares (Figure 2): a position law gives a desired acceleration, which
+//! becomes the thrust and an attitude command (eq. 25); a command filter turns the command into
+//! smooth attitude references; an attitude law gives the torques.
+
+mod attitude_reference;
+mod backstepping;
+mod gains;
+mod hierarchical;
+mod hinf;
+mod intsmc;
+mod rbfnn;
+
+pub use attitude_reference::{thrust_and_attitude, AttitudeCommand, AttitudeRef, CommandFilter};
+pub use backstepping::Backstepping;
+pub use gains::Gains;
+pub use hierarchical::{AttitudeLaw, Hierarchical, PositionLaw};
+pub use hinf::HinfAttitude;
+pub use intsmc::IntSmcAttitude;
+pub use rbfnn::{RbfNetwork, RbfnnPosition, INPUTS, NODES};
+
+use nalgebra::Vector3;
+
+use crate::dynamics::State;
+use crate::error::CoreError;
+use crate::params::QuadParams;
+use crate::trajectory::RefSample;
+
+/// Bit of [`Diagnostics::flags`]: the arcsin argument of `phi_r` (eq. 25) was clamped.
+pub const FLAG_PHI_CLAMP: u8 = 1;
+/// Bit of [`Diagnostics::flags`]: the arcsin argument of `theta_r` (eq. 25) was clamped.
+pub const FLAG_THETA_CLAMP: u8 = 2;
+/// Bit of [`Diagnostics::flags`]: the commanded thrust was raised to its floor.
+pub const FLAG_THRUST_FLOOR: u8 = 4;
+
+/// What a controller reports about its last update, besides its output.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Diagnostics {
+    /// Filtered attitude reference `eta_r` and its derivatives, as used by the attitude law.
+    pub eta_r: Vector3<f64>,
+    pub eta_r_d: Vector3<f64>,
+    pub eta_r_dd: Vector3<f64>,
+    /// The network's estimate `f_hat` (eq. 17); zero for controllers without one.
+    pub f_hat: Vector3<f64>,
+    /// Frobenius norm of the network weights after the update.
+    pub w_norm: f64,
+    /// The unfiltered attitude command `[phi_r, theta_r]` of eq. (25).
+    pub attitude_command: [f64; 2],
+    /// `FLAG_*` bits.
+    pub flags: u8,
+}
+
+/// The interface every quadctl controller implements.
+///
+/// `update` runs once per control period (`1 / rate_hz`, fixed at construction): it reads the
+/// measured 12-state and the reference sample, advances the controller's internal states by
+/// one period and returns `[T, tau1, tau2, tau3]`. It never allocates.
+pub trait Controller {
+    /// Return to the state at construction (zero weights and integrals, filter uninitialised).
+    fn reset(&mut self);
+    /// One control period.
+    fn update(&mut self, t: f64, state: &State, reference: &RefSample) -> [f64; 4];
+    /// What the last update computed besides its output.
+    fn diagnostics(&self) -> &Diagnostics;
+}
+
+/// The controllers quadctl ships, by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerKind {
+    /// The paper's adaptive RBFNN position law with the double-loop IntSMC attitude law.
+    RbfnnIntSmc,
+    /// The same without the network (`f_hat = 0`): the PD/IntSMC baseline of Example 4.1.
+    PdIntSmc,
+    /// Backstepping position law with the nonlinear H-infinity attitude law (Example 4.3).
+    BsNlHinf,
+    /// Integral backstepping with the integral nonlinear H-infinity attitude law (ref. [34]).
+    IntBsNlHinf,
+}
+
+impl ControllerKind {
+    /// Every kind, in a stable order.
+    pub const ALL: [ControllerKind; 4] = [
+        ControllerKind::RbfnnIntSmc,
+        ControllerKind::PdIntSmc,
+        ControllerKind::BsNlHinf,
+        ControllerKind::IntBsNlHinf,
+    ];
+
+    /// The name used by the Python API and the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::RbfnnIntSmc => "rbfnn-intsmc",
+            ControllerKind::PdIntSmc => "pd-intsmc",
+            ControllerKind::BsNlHinf => "bs-nlhinf",
+            ControllerKind::IntBsNlHinf => "intbs-nlhinf",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Result<Self, CoreError> {
+        Self::ALL
+            .iter()
+            .copied()
+            .find(|k| k.name() == name)
+            .ok_or(CoreError::Invalid {
+                field: "controller",
+                reason: "unknown controller; expected one of rbfnn-intsmc, pd-intsmc, bs-nlhinf, intbs-nlhinf",
+            })
+    }
+}
+
+/// The proposed controller (and, with `use_nn = false`, PD/IntSMC).
+pub type RbfnnIntSmc = Hierarchical<RbfnnPosition, IntSmcAttitude>;
+/// Backstepping (optionally integral) with nonlinear H-infinity attitude control.
+pub type BacksteppingHinf = Hierarchical<Backstepping, HinfAttitude>;
+
+/// Any shipped controller as one value: static dispatch, no heap.
+#[derive(Debug, Clone)]
+pub enum AnyController {
+    Rbfnn(RbfnnIntSmc),
+    Backstepping(BacksteppingHinf),
+}
+
+impl AnyController {
+    /// Build controller `kind` for `params` and `gains`, running at `rate_hz`.
+    pub fn new(kind: ControllerKind, params: &QuadParams, gains: &Gains, rate_hz: f64) -> Result<Self, CoreError> {
+        let params = params.validate()?;
+        let gains = gains.validate()?;
+        let rate_hz = crate::error::positive("rate_hz", rate_hz)?;
+        Ok(match kind {
+            ControllerKind::RbfnnIntSmc | ControllerKind::PdIntSmc => AnyController::Rbfnn(Hierarchical::new(
+                params,
+                &gains,
+                rate_hz,
+                RbfnnPosition::new(&gains, kind == ControllerKind::RbfnnIntSmc),
+                IntSmcAttitude::new(&gains),
+            )),
+            ControllerKind::BsNlHinf | ControllerKind::IntBsNlHinf => {
+                let integral = kind == ControllerKind::IntBsNlHinf;
+                AnyController::Backstepping(Hierarchical::new(
+                    params,
+                    &gains,
+                    rate_hz,
+                    Backstepping::new(&gains, integral),
+                    HinfAttitude::new(&gains, integral),
+                ))
+            }
+        })
+    }
+}
+
+impl Controller for AnyController {
+    fn reset(&mut self) {
+        match self {
+            AnyController::Rbfnn(c) => c.reset(),
+            AnyController::Backstepping(c) => c.reset(),
+        }
+    }
+
+    #[inline]
+    fn update(&mut self, t: f64, state: &State, reference: &RefSample) -> [f64; 4] {
+        match self {
+            AnyController::Rbfnn(c) => c.update(t, state, reference),
+            AnyController::Backstepping(c) => c.update(t, state, reference),
+        }
+    }
+
+    fn diagnostics(&self) -> &Diagnostics {
+        match self {
+            AnyController::Rbfnn(c) => c.diagnostics(),
+            AnyController::Backstepping(c) => c.diagnostics(),
+        }
+    }
+}
+
+/// `sig_a(x) = 2 / (1 + exp(-x/a)) - 1 = tanh(x / 2a)`: the sigmoid that replaces `SGN` in
+/// eqs. (31) and (32) (end of section 3.2).
+#[inline]
+pub fn sigmoid(x: f64, a: f64) -> f64 {
+    crate::math::tanh(x / (2.0 * a))
+}
+
+/// Derivative of [`sigmoid`] with respect to `x`: `(1 - sig^2) / (2a)`.
+#[inline]
+pub fn sigmoid_slope(x: f64, a: f64) -> f64 {
+    let s = sigmoid(x, a);
+    (1.0 - s * s) / (2.0 * a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sigmoid_is_the_papers_formula() {
+        for &(x, a) in &[(0.3, 10.0), (-40.0, 10.0), (123.0, 500.0), (-2.0, 500.0)] {
+            let paper = 2.0 / (1.0 + crate::math::exp(-x / a)) - 1.0;
+            assert!((sigmoid(x, a) - paper).abs() < 1e-15);
+            let h = 1e-6;
+            let fd = (sigmoid(x + h, a) - sigmoid(x - h, a)) / (2.0 * h);
+            assert!((sigmoid_slope(x, a) - fd).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for k in ControllerKind::ALL {
+            assert_eq!(ControllerKind::from_name(k.name()).unwrap(), k);
+        }
+        assert_eq!(ControllerKind::from_name("pid").unwrap_err().field(), "controller");
+    }
+}

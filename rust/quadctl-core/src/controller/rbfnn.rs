@@ -1,0 +1,146 @@
+//! The adaptive RBF neural-network position law (eqs. 13-21).
+
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use super::hierarchical::PositionLaw;
+use super::{Diagnostics, Gains};
+use crate::dynamics::{position, velocity, State};
+use crate::math::exp;
+use crate::params::QuadParams;
+use crate::trajectory::RefSample;
+
+/// Hidden nodes `J`.
+pub const NODES: usize = 7;
+/// Network inputs: `[xi_err, xi_err_d, xi_r, xi_r_d, xi_r_dd]`.
+pub const INPUTS: usize = 15;
+
+/// The Gaussian RBF network `f_hat = W^T P(X)` (eqs. 17, 18) with the adaptive law (21).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RbfNetwork {
+    centers: [f64; NODES],
+    inv_sigma2: f64,
+    adapt: f64,
+    /// The weights `W_hat` (J x 3), zero at reset.
+    pub weights: SMatrix<f64, NODES, 3>,
+}
+
+impl RbfNetwork {
+    pub fn new(centers: [f64; NODES], sigma: f64, adapt: f64) -> Self {
+        Self {
+            centers,
+            inv_sigma2: 1.0 / (sigma * sigma),
+            adapt,
+            weights: SMatrix::zeros(),
+        }
+    }
+
+    /// Eq. (18): `p_j = exp(-||X - c_j||^2 / sigma^2)`, with node `j`'s center `c_j` repeated
+    /// over every input.
+    pub fn basis(&self, x: &SVector<f64, INPUTS>) -> SVector<f64, NODES> {
+        SVector::from_fn(|j, _| {
+            let c = self.centers[j];
+            let d2: f64 = x.iter().map(|xi| (xi - c) * (xi - c)).sum();
+            exp(-d2 * self.inv_sigma2)
+        })
+    }
+
+    /// Eq. (17): `f_hat = W^T p`.
+    pub fn output(&self, p: &SVector<f64, NODES>) -> Vector3<f64> {
+        self.weights.tr_mul(p)
+    }
+
+    /// Eq. (21) by explicit Euler over `h`: `W <- W + h A p gamma^T`.
+    pub fn adapt(&mut self, p: &SVector<f64, NODES>, gamma: &Vector3<f64>, h: f64) {
+        self.weights += (p * gamma.transpose()) * (h * self.adapt);
+    }
+}
+
+/// The position law of Theorem 3.1: `a = g e3 + f_hat + K_v gamma` (eq. 20), with
+/// `gamma = xi_err_d + Lambda xi_err` (eq. 14). Without the network it is the PD law of the
+/// PD/IntSMC baseline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RbfnnPosition {
+    pub net: RbfNetwork,
+    lam: f64,
+    kv: f64,
+    use_nn: bool,
+}
+
+impl RbfnnPosition {
+    pub fn new(g: &Gains, use_nn: bool) -> Self {
+        Self {
+            net: RbfNetwork::new(g.centers, g.sigma, g.adapt),
+            lam: g.lam,
+            kv: g.kv,
+            use_nn,
+        }
+    }
+}
+
+impl PositionLaw for RbfnnPosition {
+    fn reset(&mut self) {
+        self.net.weights = SMatrix::zeros();
+    }
+
+    fn desired_acceleration(
+        &mut self,
+        s: &State,
+        r: &RefSample,
+        p: &QuadParams,
+        h: f64,
+        diag: &mut Diagnostics,
+    ) -> Vector3<f64> {
+        let e = r.pos - position(s);
+        let ed = r.vel - velocity(s);
+        let gamma = ed + e * self.lam;
+        let mut a = gamma * self.kv;
+        a[2] += p.g;
+        if self.use_nn {
+            let mut x = SVector::<f64, INPUTS>::zeros();
+            for i in 0..3 {
+                x[i] = e[i];
+                x[3 + i] = ed[i];
+                x[6 + i] = r.pos[i];
+                x[9 + i] = r.vel[i];
+                x[12 + i] = r.acc[i];
+            }
+            let basis = self.net.basis(&x);
+            let f_hat = self.net.output(&basis);
+            a += f_hat;
+            self.net.adapt(&basis, &gamma, h);
+            diag.f_hat = f_hat;
+            diag.w_norm = self.net.weights.norm();
+        }
+        a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_against_hand_values() {
+        let net = RbfNetwork::new([-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5], 5.0, 100.0);
+        let x = SVector::<f64, INPUTS>::from_fn(|i, _| 0.1 * i as f64);
+        let p = net.basis(&x);
+        // ||X - c||^2 = sum_i (0.1 i - c)^2 = 10.15 - 21 c + 15 c^2 for i = 0..14.
+        for (j, c) in [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5].iter().enumerate() {
+            let d2 = 10.15 - 21.0 * c + 15.0 * c * c;
+            let expected = (-d2 / 25.0f64).exp();
+            assert!((p[j] - expected).abs() < 1e-14, "node {j}: {} vs {expected}", p[j]);
+        }
+    }
+
+    #[test]
+    fn adaptation_follows_eq_21() {
+        let mut net = RbfNetwork::new([0.0; NODES], 5.0, 100.0);
+        let p = SVector::<f64, NODES>::from_fn(|j, _| 0.1 * (j + 1) as f64);
+        let gamma = Vector3::new(1.0, -2.0, 0.5);
+        net.adapt(&p, &gamma, 1e-3);
+        assert!((net.weights[(2, 1)] - 1e-3 * 100.0 * 0.3 * -2.0).abs() < 1e-15);
+        let f = net.output(&p);
+        let expected = net.weights.transpose() * p;
+        assert!((f - expected).norm() < 1e-15);
+    }
+}
