@@ -1,1 +1,214 @@
+//! `quadctl._core`: the Python extension module over `quadctl-core`.
+//!
+//! Thin by design: it converts configuration dictionaries and numpy arrays, runs the core with
+//! the GIL released, catches any panic before it reaches Python and raises the exception
+//! classes of `quadctl.errors`. Whole flights run in Rust; Python is called once per flight.
 
+mod convert;
+mod errors;
+mod flights;
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use quadctl_core::controller::{AnyController, Controller, ControllerKind};
+use quadctl_core::dynamics::{self, External};
+use quadctl_core::{mixer, noise, RefSample, State};
+
+use crate::convert::{fixed, vec3};
+use crate::errors::{guarded, internal_error, parameter_error};
+
+/// The 3x3 matrix `m` as a numpy array.
+fn matrix3<'py>(py: Python<'py>, m: &nalgebra::Matrix3<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let rows: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|j| m[(i, j)]).collect()).collect();
+    PyArray2::from_vec2(py, &rows).map_err(|e| internal_error(e.to_string()))
+}
+
+/// `M(eta)` of eq. (10).
+#[pyfunction]
+fn mass_matrix<'py>(
+    py: Python<'py>,
+    eta: &Bound<'py, PyAny>,
+    params: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let p = convert::params(params)?;
+    matrix3(py, &dynamics::mass_matrix(&vec3(eta, "eta")?, &p))
+}
+
+/// `C(eta, eta_dot)` (paper-notes.md).
+#[pyfunction]
+fn coriolis_matrix<'py>(
+    py: Python<'py>,
+    eta: &Bound<'py, PyAny>,
+    eta_dot: &Bound<'py, PyAny>,
+    params: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let p = convert::params(params)?;
+    matrix3(
+        py,
+        &dynamics::coriolis_matrix(&vec3(eta, "eta")?, &vec3(eta_dot, "eta_dot")?, &p),
+    )
+}
+
+/// The 12-state derivative (eqs. 6, 12, 26).
+#[pyfunction]
+#[pyo3(signature = (t, state, thrust, tau, params, force, torque, uncertainty=false))]
+#[allow(clippy::too_many_arguments)]
+fn state_derivative<'py>(
+    py: Python<'py>,
+    t: f64,
+    state: &Bound<'py, PyAny>,
+    thrust: f64,
+    tau: &Bound<'py, PyAny>,
+    params: &Bound<'py, PyDict>,
+    force: &Bound<'py, PyAny>,
+    torque: &Bound<'py, PyAny>,
+    uncertainty: bool,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let p = convert::params(params)?;
+    let s = State::from_column_slice(&fixed::<12>(state, "state")?);
+    let tau = fixed::<3>(tau, "tau")?;
+    let ext = External {
+        force: vec3(force, "force")?,
+        torque: vec3(torque, "torque")?,
+        uncertainty,
+    };
+    let d = dynamics::state_derivative(t, &s, &[thrust, tau[0], tau[1], tau[2]], &p, &ext);
+    Ok(PyArray1::from_slice(py, d.as_slice()))
+}
+
+/// Eq. (1): squared rotor speeds to `[T, tau1, tau2, tau3]`.
+#[pyfunction]
+fn mix<'py>(py: Python<'py>, omega_sq: &Bound<'py, PyAny>, params: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let p = convert::params(params)?;
+    Ok(PyArray1::from_slice(py, &mixer::mix(&fixed::<4>(omega_sq, "omega_sq")?, &p)))
+}
+
+/// Inverse of eq. (1): `[T, tau1, tau2, tau3]` to squared rotor speeds.
+#[pyfunction]
+fn unmix<'py>(py: Python<'py>, control: &Bound<'py, PyAny>, params: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let p = convert::params(params)?;
+    Ok(PyArray1::from_slice(py, &mixer::unmix(&fixed::<4>(control, "control")?, &p)))
+}
+
+/// Standard normals of control periods `0..periods` on the six channels, `(periods, 6)`.
+#[pyfunction]
+fn noise_block<'py>(py: Python<'py>, seed: u64, periods: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    if periods > 100_000_000 {
+        return Err(parameter_error("periods must be at most 1e8"));
+    }
+    let v: Vec<f64> = py.detach(|| {
+        (0..periods as u64)
+            .flat_map(|k| (0..6).map(move |c| noise::standard_normal(seed, k, c)))
+            .collect()
+    });
+    PyArray1::from_vec(py, v).reshape([periods, 6])
+}
+
+/// Seed of run `index` of a batch with base seed `base`.
+#[pyfunction]
+fn derive_seed(base: u64, index: u64) -> u64 {
+    noise::derive_seed(base, index)
+}
+
+/// A controller of the core, for users who run their own loop.
+#[pyclass(name = "Controller", module = "quadctl._core")]
+struct PyController {
+    inner: AnyController,
+    kind: ControllerKind,
+    rate_hz: f64,
+}
+
+#[pymethods]
+impl PyController {
+    #[new]
+    fn new(name: &str, params: &Bound<'_, PyDict>, gains: &Bound<'_, PyDict>, rate_hz: f64) -> PyResult<Self> {
+        let kind = ControllerKind::from_name(name).map_err(|_| unknown_controller(name))?;
+        let p = convert::params(params)?;
+        let g = convert::gains(gains)?;
+        if !(rate_hz.is_finite() && rate_hz > 0.0) {
+            return Err(parameter_error(format!("rate_hz must be finite and > 0, got {rate_hz}")));
+        }
+        let inner = AnyController::new(kind, &p, &g, rate_hz).map_err(errors::core_error)?;
+        Ok(Self { inner, kind, rate_hz })
+    }
+
+    /// One control period: `state` (12) and `reference` (12:
+    /// `[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]`) to `[T, tau1, tau2, tau3]`.
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        state: &Bound<'py, PyAny>,
+        reference: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let s = State::from_column_slice(&fixed::<12>(state, "state")?);
+        let r = RefSample::from_array(&fixed::<12>(reference, "reference")?);
+        let inner = &mut self.inner;
+        let u = guarded("Controller.update", || inner.update(t, &s, &r)).map_err(internal_error)?;
+        Ok(PyArray1::from_slice(py, &u))
+    }
+
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// What the last update computed besides its output.
+    fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = self.inner.diagnostics();
+        let out = PyDict::new(py);
+        out.set_item("eta_r", PyArray1::from_slice(py, d.eta_r.as_slice()))?;
+        out.set_item("eta_r_d", PyArray1::from_slice(py, d.eta_r_d.as_slice()))?;
+        out.set_item("eta_r_dd", PyArray1::from_slice(py, d.eta_r_dd.as_slice()))?;
+        out.set_item("f_hat", PyArray1::from_slice(py, d.f_hat.as_slice()))?;
+        out.set_item("w_norm", d.w_norm)?;
+        out.set_item("attitude_command", PyArray1::from_slice(py, &d.attitude_command))?;
+        out.set_item("flags", d.flags)?;
+        Ok(out)
+    }
+
+    #[getter]
+    fn name(&self) -> &'static str {
+        self.kind.name()
+    }
+
+    #[getter]
+    fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+}
+
+pub(crate) fn unknown_controller(name: &str) -> PyErr {
+    let names: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
+    parameter_error(format!("controller must be one of {}, got {name:?}", names.join(", ")))
+}
+
+/// Names of the controllers the core implements.
+#[pyfunction]
+fn controller_names() -> Vec<&'static str> {
+    ControllerKind::ALL.iter().map(|k| k.name()).collect()
+}
+
+/// Raise a panic inside the guarded region, to show that it arrives as `InternalError`.
+#[pyfunction]
+fn _debug_panic(py: Python<'_>) -> PyResult<()> {
+    py.detach(|| guarded("_debug_panic", || panic!("deliberate panic for testing")))
+        .map_err(internal_error)
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(mass_matrix, m)?)?;
+    m.add_function(wrap_pyfunction!(coriolis_matrix, m)?)?;
+    m.add_function(wrap_pyfunction!(state_derivative, m)?)?;
+    m.add_function(wrap_pyfunction!(mix, m)?)?;
+    m.add_function(wrap_pyfunction!(unmix, m)?)?;
+    m.add_function(wrap_pyfunction!(noise_block, m)?)?;
+    m.add_function(wrap_pyfunction!(derive_seed, m)?)?;
+    m.add_function(wrap_pyfunction!(controller_names, m)?)?;
+    m.add_function(wrap_pyfunction!(_debug_panic, m)?)?;
+    m.add_function(wrap_pyfunction!(flights::simulate, m)?)?;
+    m.add_class::<PyController>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

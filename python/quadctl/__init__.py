@@ -1,0 +1,49 @@
+"""quadctl: quadrotor flight control with adaptive RBF neural networks and double-loop
+integral sliding mode control, on a Rust core.
+
+The paper: "Adaptive RBFNNs/integral sliding mode control for a quadrotor aircraft".
+Start with::
+
+    import quadctl
+    result = quadctl.simulate(quadctl.scenario("paper-4.1"), controller="rbfnn-intsmc")
+    print(result.metrics["pos_rms_total"])
+"""
+
+from __future__ import annotations
+
+from . import dynamics
+from ._core import __version__
+from .controller import Controller
+from .errors import InternalError, ParameterError, QuadctlError, ScenarioError
+from .params import Gains, QuadParams
+from .result import SimResult
+from .scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
+from .scenario_files import builtin_scenario as scenario
+from .scenario_files import builtin_scenarios as scenarios
+from .scenario_files import load_scenario
+from .simulate import BACKENDS, CONTROLLERS, simulate
+
+__all__ = [
+    "__version__",
+    "Axis",
+    "BACKENDS",
+    "CONTROLLERS",
+    "Controller",
+    "Disturbances",
+    "Gains",
+    "Harmonic",
+    "InternalError",
+    "Noise",
+    "ParameterError",
+    "QuadParams",
+    "QuadctlError",
+    "Scenario",
+    "ScenarioError",
+    "SimResult",
+    "Waypoints",
+    "dynamics",
+    "load_scenario",
+    "scenario",
+    "scenarios",
+    "simulate",
+]

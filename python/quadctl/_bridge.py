@@ -1,0 +1,50 @@
+"""Translate the Python description of a flight into the configuration dictionaries that the
+Rust core reads (``rust/quadctl-py/src/convert.rs``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .params import Gains, QuadParams
+from .scenario import Harmonic, Scenario, Waypoints
+
+__all__ = ["flight_config", "gains_config", "params_config"]
+
+
+def params_config(params: QuadParams) -> dict[str, float]:
+    return params.as_dict()
+
+
+def gains_config(gains: Gains) -> dict[str, Any]:
+    out = gains.as_dict()
+    out["centers"] = list(gains.centers)
+    return out
+
+
+def trajectory_config(tr: Harmonic | Waypoints) -> dict[str, Any]:
+    if isinstance(tr, Harmonic):
+        return {
+            "kind": "harmonic",
+            "omega": tr.omega,
+            "x": list(tr.x.as_tuple()),
+            "y": list(tr.y.as_tuple()),
+            "z": list(tr.z.as_tuple()),
+            "psi": list(tr.psi.as_tuple()),
+        }
+    return {"kind": "waypoints", "points": [list(p) for p in tr.points], "durations": list(tr.durations)}
+
+
+def flight_config(s: Scenario) -> dict[str, Any]:
+    """The ``flight`` dictionary of ``_core.simulate`` for scenario ``s``."""
+    return {
+        "params": params_config(s.params),
+        "trajectory": trajectory_config(s.trajectory),
+        "initial_state": list(s.initial_state),
+        "magnitude": list(s.disturbances.magnitude),
+        "onset": list(s.disturbances.onset),
+        "noise": None if s.noise is None else {"sd": list(s.noise.sd), "seed": s.noise.seed},
+        "uncertainty": s.uncertainty,
+        "rate_hz": s.rate_hz,
+        "substeps": s.substeps,
+        "duration": s.duration,
+    }

@@ -1,0 +1,59 @@
+"""A controller of the Rust core for users who run their own loop (a flight computer, a
+co-simulation, another simulator)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from ._bridge import gains_config, params_config
+from .errors import ParameterError
+from .params import Gains, QuadParams
+from .simulate import check_controller
+
+__all__ = ["Controller"]
+
+
+class Controller:
+    """``Controller(name, params=QuadParams(), gains=Gains(), rate_hz=1000)``.
+
+    ``update(t, state, reference) -> ndarray (4,)`` runs one control period of ``1 / rate_hz``
+    seconds: ``state`` is the 12-state ``[x, y, z, phi, theta, psi, xd, yd, zd, phid, thetad,
+    psid]``, ``reference`` the 12-vector ``[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]``,
+    the output ``[T, tau1, tau2, tau3]`` (N, N m). Call it exactly once per period: its
+    internal states (network weights, integrals, command filter) advance with every call.
+    ``reset()`` returns it to its initial state; ``diagnostics()`` reports the last update.
+    """
+
+    __slots__ = ("name", "params", "gains", "rate_hz", "_core", "update", "reset", "diagnostics")
+
+    def __init__(
+        self,
+        name: str = "rbfnn-intsmc",
+        params: QuadParams | None = None,
+        gains: Gains | None = None,
+        rate_hz: float = 1000.0,
+    ) -> None:
+        self.name = check_controller(name)
+        self.params = QuadParams() if params is None else params
+        self.gains = Gains() if gains is None else gains
+        if not isinstance(self.params, QuadParams):
+            raise ParameterError(f"params must be a QuadParams, got {type(self.params).__name__}")
+        if not isinstance(self.gains, Gains):
+            raise ParameterError(f"gains must be a Gains, got {type(self.gains).__name__}")
+        if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)):
+            raise ParameterError(f"rate_hz must be a number > 0, got {rate_hz!r}")
+        self.rate_hz = float(rate_hz)
+        self._core = _core.Controller(self.name, params_config(self.params), gains_config(self.gains), self.rate_hz)
+        # Bound methods of the core object: no Python frame between the caller and Rust.
+        self.update = self._core.update
+        self.reset = self._core.reset
+        self.diagnostics = self._core.diagnostics
+
+    def __call__(self, t: float, state: Any, reference: Any) -> np.ndarray:
+        return self.update(t, state, reference)
+
+    def __repr__(self) -> str:
+        return f"Controller({self.name!r}, rate_hz={self.rate_hz:g})"

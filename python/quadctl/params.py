@@ -1,0 +1,115 @@
+"""Physical parameters of the quadrotor and controller gains.
+
+Both are frozen dataclasses: a scenario carries one of each, and a modified copy is made with
+``dataclasses.replace`` (or :meth:`Scenario.replace`). Every field is validated on construction,
+so a bad value fails where it is written, with the field's name and its allowed range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from .errors import ParameterError
+
+__all__ = ["QuadParams", "Gains", "check_positive", "check_finite"]
+
+
+def check_finite(owner: str, name: str, value: object) -> float:
+    """Return ``value`` as a float, or raise naming ``owner.name`` if it is not a finite number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{owner}.{name} must be a real number, got {type(value).__name__}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f"{owner}.{name} must be finite, got {value!r}")
+    return value
+
+
+def check_positive(owner: str, name: str, value: object) -> float:
+    """Return ``value`` as a float, or raise naming ``owner.name`` unless it is finite and > 0."""
+    value = check_finite(owner, name, value)
+    if value <= 0.0:
+        raise ParameterError(f"{owner}.{name} must be > 0, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class QuadParams:
+    """The quadrotor of the paper's Table 1, plus the rotor model of eq. (1).
+
+    ``b`` and ``kappa`` are not in the paper (its scenarios command ``T, tau`` directly); the
+    defaults are Luukkonen's (2011) thrust and drag-torque coefficients. They only serve to
+    report the rotor speeds a flight needs; ``omega_max`` (rad/s) is the speed limit that the
+    rotor-feasibility metric checks against.
+    """
+
+    m: float = 0.74
+    g: float = 9.81
+    d: float = 0.2
+    ixx: float = 0.004
+    iyy: float = 0.004
+    izz: float = 0.0084
+    b: float = 2.98e-6
+    kappa: float = 1.14e-7
+    omega_max: float = 1200.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, check_positive("QuadParams", f.name, getattr(self, f.name)))
+
+    def as_dict(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains of every controller quadctl implements; the defaults are the paper's values.
+
+    Proposed controller (section 3 and Example 4.1):
+      ``lam`` (Lambda, eq. 14), ``kv`` (K_v, eq. 20), ``adapt`` (A, eq. 21), ``sigma`` and
+      ``centers`` (eq. 18, J = len(centers) = 7), ``k_w, rho_w, a_w`` (outer loop, eqs. 27/31,
+      sigmoid width), ``k_n, rho_n, a_n`` (inner loop, eqs. 29/32).
+    Command filter of phi_r, theta_r: ``filter_wn`` (rad/s), ``filter_zeta``.
+    ``thrust_min_ratio``: the commanded thrust is floored at ``thrust_min_ratio * m * g``.
+    Comparison controllers (docs/algorithm.md section 11, docs/controllers.md for the reasoning):
+      backstepping ``bs_k1, bs_k2`` and integral ``bs_lambda``; nonlinear H-infinity weights
+      ``hinf_w1, hinf_w2, hinf_w3, hinf_wu``.
+    """
+
+    lam: float = 3.0
+    kv: float = 15.0
+    adapt: float = 100.0
+    sigma: float = 5.0
+    centers: tuple[float, ...] = (-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5)
+    k_w: float = 100.0
+    rho_w: float = 5.0
+    a_w: float = 500.0
+    k_n: float = 20.0
+    rho_n: float = 25.0
+    a_n: float = 10.0
+    filter_wn: float = 50.0
+    filter_zeta: float = 1.0
+    thrust_min_ratio: float = 0.05
+    bs_k1: float = 4.0
+    bs_k2: float = 11.0
+    bs_lambda: float = 2.0
+    hinf_w1: float = 1.0
+    hinf_w2: float = 20.0
+    hinf_w3: float = 50.0
+    hinf_wu: float = 0.5
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "centers":
+                continue
+            object.__setattr__(self, f.name, check_positive("Gains", f.name, getattr(self, f.name)))
+        centers = self.centers
+        if isinstance(centers, (str, bytes)) or not hasattr(centers, "__iter__"):
+            raise ParameterError("Gains.centers must be a sequence of 7 finite numbers")
+        centers = tuple(check_finite("Gains", "centers", c) for c in centers)
+        if len(centers) != 7:
+            raise ParameterError(f"Gains.centers must have exactly 7 values (J = 7), got {len(centers)}")
+        object.__setattr__(self, "centers", centers)
+
+    def as_dict(self) -> dict[str, object]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -1,0 +1,75 @@
+"""The result of one flight: arrays, status and metrics, the same fields from every backend."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .scenario import Scenario
+
+__all__ = ["SimResult", "STATE_LABELS", "CONTROL_LABELS", "FLAG_PHI_CLAMP", "FLAG_THETA_CLAMP", "FLAG_THRUST_FLOOR"]
+
+STATE_LABELS = ("x", "y", "z", "phi", "theta", "psi", "xd", "yd", "zd", "phid", "thetad", "psid")
+CONTROL_LABELS = ("T", "tau1", "tau2", "tau3")
+FLAG_PHI_CLAMP = 1
+"""Bit of ``diagnostics['flags']``: the arcsin argument of phi_r (eq. 25) was clamped to [-1, 1]."""
+FLAG_THETA_CLAMP = 2
+"""Bit of ``diagnostics['flags']``: the arcsin argument of theta_r (eq. 25) was clamped."""
+FLAG_THRUST_FLOOR = 4
+"""Bit of ``diagnostics['flags']``: the commanded thrust was raised to its floor."""
+
+
+@dataclass
+class SimResult:
+    """One flight.
+
+    Arrays (one row per recorded sample, ``n`` rows):
+      ``t (n,)`` s; ``state (n, 12)`` in :data:`STATE_LABELS` order; ``reference (n, 12)`` in the
+      same layout ``[xi_r, eta_r, xi_r_d, eta_r_d]`` with the (filtered) attitude references the
+      controller used, so that ``reference - state`` is the tracking error; ``control (n, 4)``
+      ``[T, tau1, tau2, tau3]`` (N, N m) applied from that sample on.
+    ``diagnostics``: ``f_hat (n, 3)`` the network's estimate of ``f`` (eq. 17), ``w_norm (n,)``
+    the Frobenius norm of the weights, ``attitude_command (n, 2)`` the unfiltered ``phi_r,
+    theta_r`` of eq. (25), ``eta_r_dd (n, 3)``, ``flags (n,)`` the clamp bits (``FLAG_*``).
+    ``status`` is ``"completed"`` or ``"diverged"``; ``t_end`` the time of the last recorded
+    sample; ``message`` says why a flight stopped early. ``metrics`` are computed over the full-rate
+    flight (see docs/metrics.md).
+    """
+
+    scenario: Scenario
+    controller: str
+    backend: str
+    t: np.ndarray
+    state: np.ndarray
+    reference: np.ndarray
+    control: np.ndarray
+    diagnostics: dict[str, np.ndarray]
+    status: str
+    t_end: float
+    message: str = ""
+    metrics: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def completed(self) -> bool:
+        return self.status == "completed"
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error ``reference - state`` (n, 12), the paper's sign convention (eq. 13)."""
+        return self.reference - self.state
+
+    @property
+    def position_error(self) -> np.ndarray:
+        return self.error[:, 0:3]
+
+    @property
+    def attitude_error(self) -> np.ndarray:
+        return self.error[:, 3:6]
+
+    def __repr__(self) -> str:
+        return (
+            f"SimResult(scenario={self.scenario.name!r}, controller={self.controller!r}, backend={self.backend!r}, "
+            f"status={self.status!r}, samples={len(self.t)}, t_end={self.t_end:g})"
+        )

@@ -1,0 +1,230 @@
+"""Scenarios: everything a flight needs except the controller's name.
+
+A :class:`Scenario` bundles the vehicle (:class:`QuadParams`), the gains, the reference
+trajectory, the initial state, the disturbances, the model uncertainty, the noise, the control
+rate and the duration. It is immutable; :meth:`Scenario.replace` derives a modified copy.
+The paper's examples ship as TOML files (see ``docs/scenarios.md``) and are loaded with
+:func:`quadctl.scenario`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Union
+
+from .errors import ParameterError
+from .params import Gains, QuadParams, check_finite, check_positive
+
+__all__ = [
+    "Axis",
+    "Harmonic",
+    "Waypoints",
+    "Trajectory",
+    "Disturbances",
+    "Noise",
+    "Scenario",
+    "CHANNELS",
+]
+
+CHANNELS = ("x", "y", "z", "phi", "theta", "psi")
+"""The six disturbance/noise channels: forces on x, y, z (N), torques on phi, theta, psi (N m)."""
+
+
+def _vector(owner: str, name: str, value: object, n: int) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise ParameterError(f"{owner}.{name} must be a sequence of {n} numbers")
+    out = tuple(check_finite(owner, name, v) for v in value)  # type: ignore[union-attr]
+    if len(out) != n:
+        raise ParameterError(f"{owner}.{name} must have {n} values, got {len(out)}")
+    return out
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One coordinate of a :class:`Harmonic` trajectory: ``offset + rate t + a cos(w t) + b sin(w t)``."""
+
+    offset: float = 0.0
+    rate: float = 0.0
+    a: float = 0.0
+    b: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, check_finite("Axis", f.name, getattr(self, f.name)))
+
+    def as_tuple(self) -> tuple[float, float, float, float]:
+        return (self.offset, self.rate, self.a, self.b)
+
+
+@dataclass(frozen=True)
+class Harmonic:
+    """A smooth reference whose x, y, z and psi are each an :class:`Axis` at angular rate ``omega`` (rad/s).
+
+    Example 4.1's circle and Example 4.3's helix are of this kind (docs/algorithm.md, section 10).
+    """
+
+    omega: float
+    x: Axis = field(default_factory=Axis)
+    y: Axis = field(default_factory=Axis)
+    z: Axis = field(default_factory=Axis)
+    psi: Axis = field(default_factory=Axis)
+    kind: str = field(default="harmonic", init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "omega", check_finite("Harmonic", "omega", self.omega))
+        for name in ("x", "y", "z", "psi"):
+            if not isinstance(getattr(self, name), Axis):
+                raise ParameterError(f"Harmonic.{name} must be an Axis")
+
+
+@dataclass(frozen=True)
+class Waypoints:
+    """Straight segments between points ``(x, y, z, psi)``, each flown rest-to-rest with the
+    quintic time law ``10u^3 - 15u^4 + 6u^5`` over its duration (s). Example 4.2's path."""
+
+    points: tuple[tuple[float, float, float, float], ...]
+    durations: tuple[float, ...]
+    kind: str = field(default="waypoints", init=False)
+
+    MAX_SEGMENTS = 32
+
+    def __post_init__(self) -> None:
+        pts = tuple(_vector("Waypoints", "points", p, 4) for p in self.points)
+        durs = tuple(check_positive("Waypoints", "durations", d) for d in self.durations)
+        if len(pts) < 2:
+            raise ParameterError("Waypoints.points needs at least 2 points")
+        if len(durs) != len(pts) - 1:
+            raise ParameterError(
+                f"Waypoints.durations must have one value per segment ({len(pts) - 1}), got {len(durs)}"
+            )
+        if len(durs) > self.MAX_SEGMENTS:
+            raise ParameterError(f"Waypoints allows at most {self.MAX_SEGMENTS} segments, got {len(durs)}")
+        object.__setattr__(self, "points", pts)
+        object.__setattr__(self, "durations", durs)
+
+
+Trajectory = Union[Harmonic, Waypoints]
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    """Step disturbances on the six channels of :data:`CHANNELS`: channel ``c`` is
+    ``magnitude[c]`` (N or N m) from ``onset[c]`` (s) on, zero before (Example 4.1)."""
+
+    magnitude: tuple[float, ...] = (0.0,) * 6
+    onset: tuple[float, ...] = (0.0,) * 6
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "magnitude", _vector("Disturbances", "magnitude", self.magnitude, 6))
+        onset = _vector("Disturbances", "onset", self.onset, 6)
+        for c, t in zip(CHANNELS, onset):
+            if t < 0:
+                raise ParameterError(f"Disturbances.onset[{c}] must be >= 0 s, got {t!r}")
+        object.__setattr__(self, "onset", onset)
+
+    @classmethod
+    def none(cls) -> Disturbances:
+        return cls()
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Zero-mean Gaussian noise added to the six disturbance channels, drawn once per control
+    period from the counter-based generator of docs/algorithm.md section 7; ``sd`` in N / N m."""
+
+    sd: tuple[float, ...] = (1.0,) * 6
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        sd = _vector("Noise", "sd", self.sd, 6)
+        for c, v in zip(CHANNELS, sd):
+            if v < 0:
+                raise ParameterError(f"Noise.sd[{c}] must be >= 0, got {v!r}")
+        object.__setattr__(self, "sd", sd)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ParameterError(f"Noise.seed must be an integer, got {type(self.seed).__name__}")
+        if not 0 <= self.seed < 2**64:
+            raise ParameterError(f"Noise.seed must be in [0, 2^64), got {self.seed}")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete flight description (all SI units).
+
+    ``initial_state`` is the 12-state ``[x, y, z, phi, theta, psi, xd, yd, zd, phid, thetad, psid]``.
+    ``uncertainty`` switches the model uncertainty ``Delta_i = xi_i + xi_d_i + sin t`` of eq. (12).
+    The controller runs at ``rate_hz`` with zero-order hold; the plant is integrated by RK4 with
+    ``substeps`` steps per control period; the flight lasts ``duration`` seconds.
+    """
+
+    name: str
+    trajectory: Trajectory
+    initial_state: tuple[float, ...]
+    duration: float
+    params: QuadParams = field(default_factory=QuadParams)
+    gains: Gains = field(default_factory=Gains)
+    disturbances: Disturbances = field(default_factory=Disturbances)
+    uncertainty: bool = True
+    noise: Noise | None = None
+    rate_hz: float = 1000.0
+    substeps: int = 1
+    description: str = ""
+
+    MAX_SAMPLES = 100_000_000
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise ParameterError("Scenario.name must be a string")
+        if not isinstance(self.trajectory, (Harmonic, Waypoints)):
+            raise ParameterError("Scenario.trajectory must be a Harmonic or a Waypoints trajectory")
+        object.__setattr__(self, "initial_state", _vector("Scenario", "initial_state", self.initial_state, 12))
+        object.__setattr__(self, "duration", check_positive("Scenario", "duration", self.duration))
+        object.__setattr__(self, "rate_hz", check_positive("Scenario", "rate_hz", self.rate_hz))
+        if not isinstance(self.params, QuadParams):
+            raise ParameterError("Scenario.params must be a QuadParams")
+        if not isinstance(self.gains, Gains):
+            raise ParameterError("Scenario.gains must be a Gains")
+        if not isinstance(self.disturbances, Disturbances):
+            raise ParameterError("Scenario.disturbances must be a Disturbances")
+        if self.noise is not None and not isinstance(self.noise, Noise):
+            raise ParameterError("Scenario.noise must be a Noise or None")
+        if not isinstance(self.uncertainty, bool):
+            raise ParameterError("Scenario.uncertainty must be true or false")
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or not 1 <= self.substeps <= 1000:
+            raise ParameterError(f"Scenario.substeps must be an integer in [1, 1000], got {self.substeps!r}")
+        if self.steps > self.MAX_SAMPLES:
+            raise ParameterError(
+                f"Scenario.duration * rate_hz must be at most {self.MAX_SAMPLES} control periods, got {self.steps}"
+            )
+        if self.steps < 1:
+            raise ParameterError("Scenario.duration * rate_hz must give at least one control period")
+        for c, t in zip(CHANNELS, self.disturbances.onset):
+            if self.disturbances.magnitude[CHANNELS.index(c)] != 0.0 and t > self.duration:
+                raise ParameterError(
+                    f"Scenario.disturbances.onset[{c}] = {t} s is beyond the duration ({self.duration} s)"
+                )
+        phi, theta = self.initial_state[3], self.initial_state[4]
+        if abs(phi) > 1.5 or abs(theta) > 1.5:
+            raise ParameterError("Scenario.initial_state: |phi| and |theta| must be <= 1.5 rad (flight envelope)")
+
+    @property
+    def steps(self) -> int:
+        """Number of control periods ``N = round(duration * rate_hz)``; a flight records ``N + 1`` samples."""
+        return int(round(self.duration * self.rate_hz))
+
+    @property
+    def period(self) -> float:
+        """Control period ``h = 1 / rate_hz`` (s)."""
+        return 1.0 / self.rate_hz
+
+    def replace(self, **changes: object) -> Scenario:
+        """A copy with some fields changed, e.g. ``s.replace(duration=10, uncertainty=False)``.
+
+        ``params=`` and ``gains=`` also accept a dict of field changes, applied to the current ones.
+        """
+        for key in ("params", "gains"):
+            if isinstance(changes.get(key), dict):
+                changes[key] = dataclasses.replace(getattr(self, key), **changes[key])  # type: ignore[arg-type]
+        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+

@@ -1,0 +1,184 @@
+//! Reading the configuration dictionaries that the Python layer builds from a `Scenario`
+//! (see `quadctl/_bridge.py`) into the core's types. Every missing or mistyped key is a
+//! `ParameterError` naming it.
+
+use nalgebra::Vector3;
+use numpy::{PyReadonlyArray1, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use quadctl_core::disturbance::{Disturbances, NoiseConfig};
+use quadctl_core::trajectory::{Axis, Harmonic, Waypoints};
+use quadctl_core::{AnyTrajectory, Flight, Gains, QuadParams, State};
+
+use crate::errors::{core_error, parameter_error};
+
+/// `d[key]` extracted as `T`, or a `ParameterError` naming `ctx.key`.
+pub fn get<'py, T>(d: &Bound<'py, PyDict>, ctx: &str, key: &str) -> PyResult<T>
+where
+    T: for<'a> FromPyObject<'a, 'py>,
+{
+    let item = d
+        .get_item(key)?
+        .ok_or_else(|| parameter_error(format!("{ctx}.{key} is missing")))?;
+    item.extract::<T>()
+        .map_err(|_| parameter_error(format!("{ctx}.{key} has the wrong type ({})", type_name(&item))))
+}
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into())
+}
+
+/// A fixed-length vector from any sequence of numbers, or a `ParameterError` naming `field`.
+pub fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; N]> {
+    if let Ok(arr) = obj.extract::<PyReadonlyArray1<'_, f64>>() {
+        if let Ok(slice) = arr.as_slice() {
+            return slice
+                .try_into()
+                .map_err(|_| parameter_error(format!("{field} must have {N} values, got {}", arr.len())));
+        }
+    }
+    let v: Vec<f64> = obj
+        .extract()
+        .map_err(|_| parameter_error(format!("{field} must be a sequence of {N} numbers")))?;
+    let n = v.len();
+    v.try_into()
+        .map_err(|_| parameter_error(format!("{field} must have {N} values, got {n}")))
+}
+
+fn get_fixed<const N: usize>(d: &Bound<'_, PyDict>, ctx: &str, key: &str) -> PyResult<[f64; N]> {
+    let item = d
+        .get_item(key)?
+        .ok_or_else(|| parameter_error(format!("{ctx}.{key} is missing")))?;
+    fixed::<N>(&item, &format!("{ctx}.{key}"))
+}
+
+pub fn params(d: &Bound<'_, PyDict>) -> PyResult<QuadParams> {
+    let c = "params";
+    QuadParams {
+        m: get(d, c, "m")?,
+        g: get(d, c, "g")?,
+        d: get(d, c, "d")?,
+        ixx: get(d, c, "ixx")?,
+        iyy: get(d, c, "iyy")?,
+        izz: get(d, c, "izz")?,
+        b: get(d, c, "b")?,
+        kappa: get(d, c, "kappa")?,
+        omega_max: get(d, c, "omega_max")?,
+    }
+    .validate()
+    .map_err(core_error)
+}
+
+pub fn gains(d: &Bound<'_, PyDict>) -> PyResult<Gains> {
+    let c = "gains";
+    Gains {
+        lam: get(d, c, "lam")?,
+        kv: get(d, c, "kv")?,
+        adapt: get(d, c, "adapt")?,
+        sigma: get(d, c, "sigma")?,
+        centers: get_fixed::<7>(d, c, "centers")?,
+        k_w: get(d, c, "k_w")?,
+        rho_w: get(d, c, "rho_w")?,
+        a_w: get(d, c, "a_w")?,
+        k_n: get(d, c, "k_n")?,
+        rho_n: get(d, c, "rho_n")?,
+        a_n: get(d, c, "a_n")?,
+        filter_wn: get(d, c, "filter_wn")?,
+        filter_zeta: get(d, c, "filter_zeta")?,
+        thrust_min_ratio: get(d, c, "thrust_min_ratio")?,
+        bs_k1: get(d, c, "bs_k1")?,
+        bs_k2: get(d, c, "bs_k2")?,
+        bs_lambda: get(d, c, "bs_lambda")?,
+        hinf_w1: get(d, c, "hinf_w1")?,
+        hinf_w2: get(d, c, "hinf_w2")?,
+        hinf_w3: get(d, c, "hinf_w3")?,
+        hinf_wu: get(d, c, "hinf_wu")?,
+    }
+    .validate()
+    .map_err(core_error)
+}
+
+pub fn trajectory(d: &Bound<'_, PyDict>) -> PyResult<AnyTrajectory> {
+    let c = "trajectory";
+    let kind: String = get(d, c, "kind")?;
+    match kind.as_str() {
+        "harmonic" => {
+            let axis = |key: &str| -> PyResult<Axis> {
+                let [o, r, a, b] = get_fixed::<4>(d, c, key)?;
+                Ok(Axis::new(o, r, a, b))
+            };
+            let h = Harmonic {
+                omega: get(d, c, "omega")?,
+                x: axis("x")?,
+                y: axis("y")?,
+                z: axis("z")?,
+                psi: axis("psi")?,
+            };
+            Ok(AnyTrajectory::Harmonic(h.validate().map_err(core_error)?))
+        }
+        "waypoints" => {
+            let pts_obj = d
+                .get_item("points")?
+                .ok_or_else(|| parameter_error("trajectory.points is missing"))?;
+            let mut points = Vec::new();
+            for p in pts_obj.try_iter()? {
+                points.push(fixed::<4>(&p?, "trajectory.points")?);
+            }
+            let durations: Vec<f64> = get(d, c, "durations")?;
+            Ok(AnyTrajectory::Waypoints(
+                Waypoints::new(&points, &durations).map_err(core_error)?,
+            ))
+        }
+        other => Err(parameter_error(format!(
+            "trajectory.kind must be 'harmonic' or 'waypoints', got {other:?}"
+        ))),
+    }
+}
+
+pub fn flight(d: &Bound<'_, PyDict>) -> PyResult<Flight> {
+    let c = "flight";
+    let sub = |key: &str| -> PyResult<Bound<'_, PyDict>> {
+        d.get_item(key)?
+            .ok_or_else(|| parameter_error(format!("flight.{key} is missing")))?
+            .cast_into::<PyDict>()
+            .map_err(|_| parameter_error(format!("flight.{key} must be a dict")))
+    };
+    let noise = match d.get_item("noise")? {
+        Some(n) if !n.is_none() => {
+            let n = n
+                .cast_into::<PyDict>()
+                .map_err(|_| parameter_error("flight.noise must be a dict or None"))?;
+            Some(NoiseConfig {
+                sd: get_fixed::<6>(&n, "noise", "sd")?,
+                seed: get(&n, "noise", "seed")?,
+            })
+        }
+        _ => None,
+    };
+    let s0: [f64; 12] = get_fixed::<12>(d, c, "initial_state")?;
+    let substeps: i64 = get(d, c, "substeps")?;
+    if !(1..=1000).contains(&substeps) {
+        return Err(parameter_error(format!("flight.substeps must be in [1, 1000], got {substeps}")));
+    }
+    Flight {
+        params: params(&sub("params")?)?,
+        trajectory: trajectory(&sub("trajectory")?)?,
+        initial_state: State::from_column_slice(&s0),
+        disturbances: Disturbances {
+            magnitude: get_fixed::<6>(d, c, "magnitude")?,
+            onset: get_fixed::<6>(d, c, "onset")?,
+            noise,
+        },
+        uncertainty: get(d, c, "uncertainty")?,
+        rate_hz: get(d, c, "rate_hz")?,
+        substeps: substeps as usize,
+        duration: get(d, c, "duration")?,
+    }
+    .validate()
+    .map_err(core_error)
+}
+
+pub fn vec3(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<Vector3<f64>> {
+    let a = fixed::<3>(obj, field)?;
+    Ok(Vector3::new(a[0], a[1], a[2]))
+}
