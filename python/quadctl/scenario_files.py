@@ -1,0 +1,504 @@
+"""Scenarios as TOML files: the paper's examples ship as package data, users write their own.
+
+:func:`load_scenario` reads a user's file, :func:`builtin_scenario` one of the files shipped in
+``quadctl/scenarios/*.toml`` (package data, read with :mod:`importlib.resources`; the build
+includes every ``.toml`` file of that folder), :func:`builtin_scenarios` lists those with a
+one-line description. :func:`parse_scenario` reads TOML text and :func:`scenario_to_toml`
+writes a :class:`~quadctl.scenario.Scenario` back as TOML that loads to an equal scenario.
+
+The format is described key by key in ``docs/scenarios.md``. Reading is strict: an unknown key
+at any level, a missing required value, a value of the wrong type (a string or a bool where a
+number goes) or an impossible value raises :class:`~quadctl.errors.ScenarioError` naming the
+file and the dotted key, e.g.
+``paper-4.1.toml: disturbances.x.onset = 50 is beyond duration = 40 s``.
+Physical ranges are those of the dataclasses (:class:`~quadctl.params.QuadParams`,
+:class:`~quadctl.params.Gains`, :mod:`quadctl.scenario`), whose own validation is reused and
+wrapped with the file and the key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import os
+from collections.abc import Callable
+from importlib import resources
+from typing import Any, NoReturn
+
+from .errors import ParameterError, ScenarioError
+from .params import Gains, QuadParams
+from .scenario import CHANNELS, Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "builtin_scenario",
+    "builtin_scenarios",
+    "load_scenario",
+    "parse_scenario",
+    "scenario_to_toml",
+]
+
+_PACKAGE_DATA_DIR = "scenarios"
+_TOP_KEYS = (
+    "name",
+    "description",
+    "duration",
+    "rate_hz",
+    "substeps",
+    "uncertainty",
+    "initial_state",
+    "trajectory",
+    "disturbances",
+    "noise",
+    "params",
+    "gains",
+)
+_STATE_KEYS = ("position", "attitude", "velocity", "attitude_rate")
+_AXES = ("x", "y", "z", "psi")
+_AXIS_KEYS = ("offset", "rate", "a", "b")
+_TRAJECTORY_KINDS = ("harmonic", "waypoints")
+_MISSING = object()
+
+
+# --------------------------------------------------------------------------------------------
+# Reading
+# --------------------------------------------------------------------------------------------
+
+
+def _fmt(value: object) -> str:
+    """A value as it would be written in TOML, for error messages."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if math.isfinite(value) and value.is_integer() and abs(value) < 1e15:
+            return str(int(value))
+        return repr(value)
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, dict):
+        return "{...}"
+    if isinstance(value, list):
+        text = "[" + ", ".join(_fmt(v) for v in value) + "]"
+        return text if len(text) <= 60 else text[:56] + " ...]"
+    return str(value)
+
+
+def _type_name(value: object) -> str:
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, (int, float)):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, list):
+        return "an array"
+    if isinstance(value, dict):
+        return "a table"
+    return f"a {type(value).__name__}"
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+class _Table:
+    """One TOML table being read: knows its dotted path, rejects unknown keys up front."""
+
+    def __init__(self, source: str, data: object, path: str, allowed: tuple[str, ...]) -> None:
+        self.source = source
+        self.path = path
+        if not isinstance(data, dict):
+            self.fail(path, f"must be a table, got {_type_name(data)} ({_fmt(data)})")
+        self.data: dict[str, Any] = data
+        for key in data:
+            if key not in allowed:
+                hint = difflib.get_close_matches(key, allowed, n=1)
+                did_you_mean = f"; did you mean {hint[0]!r}?" if hint else ""
+                raise ScenarioError(
+                    f"{source}: unknown key {self.key(key)} (allowed here: {', '.join(allowed)}){did_you_mean}"
+                )
+
+    def key(self, name: str) -> str:
+        return f"{self.path}.{name}" if self.path else name
+
+    def fail(self, key: str, message: str) -> NoReturn:
+        raise ScenarioError(f"{self.source}: {key} {message}")
+
+    def value_error(self, name: str, value: object, message: str) -> NoReturn:
+        self.fail(f"{self.key(name)} = {_fmt(value)}", message)
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def raw(self, name: str, default: object = _MISSING, what: str = "") -> Any:
+        if name in self.data:
+            return self.data[name]
+        if default is _MISSING:
+            self.fail(self.key(name), f"is missing (required{': ' + what if what else ''})")
+        return default
+
+    def table(self, name: str, allowed: tuple[str, ...], required: bool = False) -> _Table | None:
+        if name not in self.data:
+            if required:
+                self.fail(self.key(name), "is missing (required table)")
+            return None
+        return _Table(self.source, self.data[name], self.key(name), allowed)
+
+    def number(self, name: str, default: object = _MISSING, what: str = "") -> float:
+        value = self.raw(name, default, what)
+        return self._as_number(self.key(name), value)
+
+    def _as_number(self, key: str, value: object) -> float:
+        if not _is_number(value):
+            self.fail(f"{key} = {_fmt(value)}", f"must be a number, got {_type_name(value)}")
+        out = float(value)  # type: ignore[arg-type]
+        if not math.isfinite(out):
+            self.fail(f"{key} = {_fmt(value)}", "must be finite")
+        return out
+
+    def integer(self, name: str, default: object = _MISSING, what: str = "") -> int:
+        value = self.raw(name, default, what)
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float):  # 2.0 is a float in TOML: show it as written
+                self.fail(f"{self.key(name)} = {value!r}", "must be an integer (no decimal point or exponent)")
+            self.value_error(name, value, f"must be an integer, got {_type_name(value)}")
+        return value
+
+    def boolean(self, name: str, default: object = _MISSING) -> bool:
+        value = self.raw(name, default)
+        if not isinstance(value, bool):
+            self.value_error(name, value, f"must be true or false, got {_type_name(value)}")
+        return value
+
+    def string(self, name: str, default: object = _MISSING) -> str:
+        value = self.raw(name, default)
+        if not isinstance(value, str):
+            self.value_error(name, value, f"must be a string, got {_type_name(value)}")
+        return value
+
+    def vector(self, name: str, n: int | None, default: object = _MISSING, what: str = "") -> tuple[float, ...]:
+        """A list of ``n`` numbers (any length if ``n`` is None)."""
+        value = self.raw(name, default, what)
+        return self._as_vector(self.key(name), value, n)
+
+    def _as_vector(self, key: str, value: object, n: int | None) -> tuple[float, ...]:
+        size = f"{n} numbers" if n is not None else "numbers"
+        if not isinstance(value, list):
+            self.fail(f"{key} = {_fmt(value)}", f"must be an array of {size}, got {_type_name(value)}")
+        if n is not None and len(value) != n:
+            self.fail(f"{key} = {_fmt(value)}", f"must have {n} values, got {len(value)}")
+        return tuple(self._as_number(f"{key}[{i}]", v) for i, v in enumerate(value))
+
+    def build(self, name: str, value: object, make: Callable[[], Any]) -> Any:
+        """Call a dataclass constructor; a ParameterError it raises is reported at ``name``."""
+        try:
+            return make()
+        except ParameterError as exc:
+            self.fail(f"{self.key(name)} = {_fmt(value)}" if name else self.path, f"is invalid: {exc}")
+
+
+def _read_overrides(top: _Table, name: str, cls: type) -> Any:
+    """``[params]`` / ``[gains]``: fields of QuadParams / Gains overridden by name."""
+    names = tuple(f.name for f in dataclasses.fields(cls))
+    table = top.table(name, names)
+    if table is None:
+        return cls()
+    base = cls()
+    changes: dict[str, Any] = {}
+    for key, value in table.data.items():
+        if isinstance(value, list):
+            value = tuple(value)
+        # One field at a time, so that the dataclass's own error is pinned to its key.
+        table.build(key, table.data[key], lambda key=key, value=value: dataclasses.replace(base, **{key: value}))
+        changes[key] = value
+    return table.build("", None, lambda: dataclasses.replace(base, **changes))
+
+
+def _read_trajectory(top: _Table) -> Harmonic | Waypoints:
+    raw = top.raw("trajectory", what="a [trajectory] table")
+    probe = _Table(top.source, raw, "trajectory", tuple(raw) if isinstance(raw, dict) else ())
+    kind = probe.string("kind")
+    if kind == "harmonic":
+        table = _Table(top.source, raw, "trajectory", ("kind", "omega", *_AXES))
+        omega = table.number("omega", what="rad/s")
+        axes = {}
+        for axis in _AXES:
+            sub = table.table(axis, _AXIS_KEYS)
+            if sub is None:
+                axes[axis] = Axis()
+                continue
+            values = {k: sub.number(k, 0.0) for k in _AXIS_KEYS}
+            axes[axis] = sub.build("", None, lambda values=values: Axis(**values))
+        return table.build("", None, lambda: Harmonic(omega=omega, **axes))
+    if kind == "waypoints":
+        table = _Table(top.source, raw, "trajectory", ("kind", "points", "durations"))
+        points_raw = table.raw("points", what="an array of [x, y, z, psi]")
+        if not isinstance(points_raw, list):
+            table.value_error("points", points_raw, f"must be an array of [x, y, z, psi], got {_type_name(points_raw)}")
+        points = tuple(table._as_vector(f"trajectory.points[{i}]", p, 4) for i, p in enumerate(points_raw))
+        if len(points) < 2:
+            table.value_error("points", points_raw, f"needs at least 2 points, got {len(points)}")
+        if len(points) - 1 > Waypoints.MAX_SEGMENTS:
+            table.value_error("points", points_raw, f"allows at most {Waypoints.MAX_SEGMENTS} segments")
+        durations = table.vector("durations", None, what="one duration in s per segment")
+        if len(durations) != len(points) - 1:
+            table.value_error(
+                "durations",
+                table.data["durations"],
+                f"must have one value per segment: {len(points)} points make {len(points) - 1} segments, "
+                f"got {len(durations)}",
+            )
+        for i, d in enumerate(durations):
+            if d <= 0:
+                table.fail(f"trajectory.durations[{i}] = {_fmt(d)}", "must be > 0 s")
+        return table.build("", None, lambda: Waypoints(points=points, durations=durations))
+    probe.value_error("kind", kind, f"is not a known trajectory kind (use {' or '.join(map(repr, _TRAJECTORY_KINDS))})")
+
+
+def _read_disturbances(top: _Table, duration: float) -> Disturbances:
+    table = top.table("disturbances", CHANNELS)
+    if table is None:
+        return Disturbances()
+    magnitude = [0.0] * 6
+    onset = [0.0] * 6
+    for i, channel in enumerate(CHANNELS):
+        sub = table.table(channel, ("magnitude", "onset"))
+        if sub is None:
+            continue
+        magnitude[i] = sub.number("magnitude", what="N for x, y, z; N m for phi, theta, psi")
+        onset[i] = sub.number("onset", 0.0)
+        if onset[i] < 0:
+            sub.value_error("onset", sub.data["onset"], "must be >= 0 s")
+        if magnitude[i] != 0.0 and onset[i] > duration:
+            sub.value_error("onset", sub.data["onset"], f"is beyond duration = {_fmt(duration)} s")
+    return table.build("", None, lambda: Disturbances(magnitude=tuple(magnitude), onset=tuple(onset)))
+
+
+def _read_noise(top: _Table) -> Noise | None:
+    table = top.table("noise", ("sd", "seed"))
+    if table is None:
+        return None
+    sd_raw = table.raw("sd", what="one number or 6 numbers for x, y, z, phi, theta, psi, in N / N m")
+    if isinstance(sd_raw, list):
+        sd = table.vector("sd", 6)
+    else:
+        sd = (table.number("sd"),) * 6
+    for c, v in zip(CHANNELS, sd, strict=True):
+        if v < 0:
+            table.value_error(
+                "sd", sd_raw, f"must be >= 0 (channel {c} is {_fmt(v)})" if len(set(sd)) > 1 else "must be >= 0"
+            )
+    seed = table.integer("seed", 0)
+    if seed < 0:
+        table.value_error("seed", seed, "must be >= 0")
+    return table.build("", None, lambda: Noise(sd=sd, seed=seed))
+
+
+def _read(data: dict[str, Any], source: str, default_name: str) -> Scenario:
+    top = _Table(source, data, "", _TOP_KEYS)
+    name = top.string("name", default_name)
+    description = top.string("description", "")
+    duration = top.number("duration", what="flight duration in s")
+    if duration <= 0:
+        top.value_error("duration", data["duration"], "must be > 0 s")
+    rate_hz = top.number("rate_hz", 1000.0)
+    if rate_hz <= 0:
+        top.value_error("rate_hz", data["rate_hz"], "must be > 0 Hz")
+    substeps = top.integer("substeps", 1)
+    if not 1 <= substeps <= 1000:
+        top.value_error("substeps", substeps, "must be in [1, 1000]")
+    steps = round(duration * rate_hz)
+    if steps < 1:
+        top.fail("duration * rate_hz", f"= {_fmt(duration * rate_hz)} must give at least one control period")
+    if steps > Scenario.MAX_SAMPLES:
+        top.fail("duration * rate_hz", f"= {steps} periods is more than {Scenario.MAX_SAMPLES}")
+    uncertainty = top.boolean("uncertainty", True)
+
+    state = top.table("initial_state", _STATE_KEYS, required=True)
+    assert state is not None
+    position = state.vector("position", 3, what="[x, y, z] in m")
+    attitude = state.vector("attitude", 3, what="[phi, theta, psi] in rad")
+    velocity = state.vector("velocity", 3, [0.0, 0.0, 0.0])
+    attitude_rate = state.vector("attitude_rate", 3, [0.0, 0.0, 0.0])
+    if abs(attitude[0]) > 1.5 or abs(attitude[1]) > 1.5:
+        state.value_error("attitude", list(attitude), "must have |phi| and |theta| <= 1.5 rad (flight envelope)")
+
+    trajectory = _read_trajectory(top)
+    disturbances = _read_disturbances(top, duration)
+    noise = _read_noise(top)
+    params = _read_overrides(top, "params", QuadParams)
+    gains = _read_overrides(top, "gains", Gains)
+    try:
+        return Scenario(
+            name=name,
+            description=description,
+            trajectory=trajectory,
+            initial_state=position + attitude + velocity + attitude_rate,
+            duration=duration,
+            params=params,
+            gains=gains,
+            disturbances=disturbances,
+            uncertainty=uncertainty,
+            noise=noise,
+            rate_hz=rate_hz,
+            substeps=substeps,
+        )
+    except ParameterError as exc:  # a check above should have caught it first
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def parse_scenario(text: str, source: str = "<string>", default_name: str = "scenario") -> Scenario:
+    """A :class:`Scenario` from TOML ``text``; ``source`` names it in error messages."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
+    return _read(data, source, default_name)
+
+
+def _parse_bytes(raw: bytes, source: str, default_name: str) -> Scenario:
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{source}: not UTF-8 text (TOML files are UTF-8): {exc}") from None
+    return parse_scenario(text, source, default_name)
+
+
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Read a scenario from a TOML file (format: ``docs/scenarios.md``).
+
+    The scenario's ``name`` defaults to the file name without ``.toml``. Any problem raises
+    :class:`ScenarioError` naming the file and the dotted key.
+    """
+    source = os.fspath(path)
+    try:
+        with open(source, "rb") as fh:
+            raw = fh.read()
+    except OSError as exc:
+        raise ScenarioError(f"{source}: cannot read the scenario file: {exc.strerror or exc}") from None
+    return _parse_bytes(raw, source, os.path.basename(source).removesuffix(".toml"))
+
+
+def _builtin_files() -> dict[str, Any]:
+    folder = resources.files(__package__).joinpath(_PACKAGE_DATA_DIR)
+    return {
+        entry.name[: -len(".toml")]: entry
+        for entry in sorted(folder.iterdir(), key=lambda e: e.name)
+        if entry.name.endswith(".toml") and entry.is_file()
+    }
+
+
+def builtin_scenario(name: str) -> Scenario:
+    """One of the scenarios shipped with quadctl, by name (e.g. ``"paper-4.1"``)."""
+    files = _builtin_files()
+    if not isinstance(name, str) or name not in files:
+        hint = difflib.get_close_matches(str(name), list(files), n=1)
+        did_you_mean = f"; did you mean {hint[0]!r}?" if hint else ""
+        raise ScenarioError(f"no built-in scenario named {name!r} (available: {', '.join(files)}){did_you_mean}")
+    return _parse_bytes(files[name].read_bytes(), files[name].name, name)
+
+
+def builtin_scenarios() -> dict[str, str]:
+    """The shipped scenarios: ``{name: one-line description}``, sorted by name."""
+    out = {}
+    for name in _builtin_files():
+        description = builtin_scenario(name).description.strip()
+        out[name] = description.splitlines()[0] if description else ""
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Writing
+# --------------------------------------------------------------------------------------------
+
+
+def _toml_string(text: str) -> str:
+    escapes = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+    out = []
+    for ch in text:
+        if ch in escapes:
+            out.append(escapes[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def _toml_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {type(value).__name__} as TOML")
+
+
+def _overrides(obj: Any) -> dict[str, Any]:
+    default = type(obj)()
+    return {
+        f.name: getattr(obj, f.name)
+        for f in dataclasses.fields(obj)
+        if getattr(obj, f.name) != getattr(default, f.name)
+    }
+
+
+def scenario_to_toml(scenario: Scenario) -> str:
+    """The TOML text of ``scenario``; :func:`parse_scenario` of it gives an equal scenario.
+
+    Only the ``params`` and ``gains`` that differ from the defaults are written.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ParameterError("scenario_to_toml needs a Scenario")
+    s = scenario
+    v = _toml_value
+    lines = [
+        f"name = {v(s.name)}",
+        f"description = {v(s.description)}",
+        f"duration = {v(s.duration)}",
+        f"rate_hz = {v(s.rate_hz)}",
+        f"substeps = {v(s.substeps)}",
+        f"uncertainty = {v(s.uncertainty)}",
+        "",
+        "[initial_state]",
+        f"position = {v(s.initial_state[0:3])}",
+        f"attitude = {v(s.initial_state[3:6])}",
+        f"velocity = {v(s.initial_state[6:9])}",
+        f"attitude_rate = {v(s.initial_state[9:12])}",
+        "",
+        "[trajectory]",
+    ]
+    traj = s.trajectory
+    if isinstance(traj, Harmonic):
+        lines += ['kind = "harmonic"', f"omega = {v(traj.omega)}"]
+        for axis in _AXES:
+            values = dict(zip(_AXIS_KEYS, getattr(traj, axis).as_tuple(), strict=True))
+            lines.append(f"{axis} = {{ " + ", ".join(f"{k} = {v(x)}" for k, x in values.items()) + " }")
+    else:
+        lines += ['kind = "waypoints"', "points = ["]
+        lines += [f"    {v(p)}," for p in traj.points]
+        lines += ["]", f"durations = {v(traj.durations)}"]
+    dist = s.disturbances
+    active = [i for i in range(6) if dist.magnitude[i] != 0.0 or dist.onset[i] != 0.0]
+    if active:
+        lines += ["", "[disturbances]"]
+        lines += [
+            f"{CHANNELS[i]} = {{ magnitude = {v(dist.magnitude[i])}, onset = {v(dist.onset[i])} }}" for i in active
+        ]
+    if s.noise is not None:
+        lines += ["", "[noise]", f"sd = {v(s.noise.sd)}", f"seed = {v(s.noise.seed)}"]
+    for title, obj in (("params", s.params), ("gains", s.gains)):
+        changed = _overrides(obj)
+        if changed:
+            lines += ["", f"[{title}]"] + [f"{k} = {v(x)}" for k, x in changed.items()]
+    return "\n".join(lines) + "\n"
