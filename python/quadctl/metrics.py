@@ -1,0 +1,407 @@
+"""Flight metrics: tracking errors, recovery after disturbances, control effort and rotor feasibility.
+
+Every metric is a plain numpy reduction over a flight's recorded arrays, defined in
+``docs/metrics.md`` (formula, unit and edge cases). Sums use the rectangle rule with the weight
+``h = t[1] - t[0]`` on every sample; the tracking error is ``e = reference - state``.
+
+>>> m = metrics_of(result)                      # doctest: +SKIP
+>>> print(metrics_table([result_a, result_b]))  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from .errors import ParameterError
+from .params import QuadParams
+from .result import SimResult
+from .scenario import CHANNELS, Scenario
+
+__all__ = [
+    "DEFAULT_TABLE_KEYS",
+    "METRIC_KEYS",
+    "METRIC_UNITS",
+    "compute_metrics",
+    "metrics_of",
+    "metrics_table",
+    "onsets_of",
+    "rotor_squared_speeds",
+]
+
+Onsets = Mapping[str, float] | Iterable[Any]
+
+METRIC_UNITS: dict[str, str] = {
+    "pos_rms": "m",
+    "pos_rms_total": "m",
+    "pos_max": "m",
+    "pos_max_total": "m",
+    "att_rms": "rad",
+    "att_rms_total": "rad",
+    "att_max": "rad",
+    "att_max_total": "rad",
+    "pos_rms_after_transient": "m",
+    "pos_rms_after_transient_total": "m",
+    "pos_max_after_transient": "m",
+    "pos_max_after_transient_total": "m",
+    "att_rms_after_transient": "rad",
+    "att_rms_after_transient_total": "rad",
+    "att_max_after_transient": "rad",
+    "att_max_after_transient_total": "rad",
+    "pos_iae": "m s",
+    "pos_ise": "m^2 s",
+    "att_iae": "rad s",
+    "att_ise": "rad^2 s",
+    "steady_state_pos": "m",
+    "steady_state_pos_total": "m",
+    "steady_state_att": "rad",
+    "steady_state_att_total": "rad",
+    "final_pos_error": "m",
+    "final_att_error": "rad",
+    "recovery": "s",
+    "control_effort": "N^2 s, (N m)^2 s",
+    "chattering": "N, N m",
+    "rotor_speed_max": "rad/s",
+    "rotor_infeasible_share": "1",
+    "rotor_negative_share": "1",
+    "rotor_over_limit_share": "1",
+}
+"""The unit of each metric (vectors: the unit of every component; ``control_effort`` and
+``chattering`` are in N-based units for ``T`` and N m-based units for the three torques)."""
+
+METRIC_KEYS: tuple[str, ...] = tuple(METRIC_UNITS)
+"""Every key :func:`compute_metrics` returns, in its order."""
+
+DEFAULT_TABLE_KEYS: tuple[str, ...] = (
+    "pos_rms_total",
+    "pos_max_after_transient_total",
+    "steady_state_pos_total",
+    "steady_state_att_total",
+    "final_pos_error",
+    "recovery",
+    "chattering",
+    "rotor_infeasible_share",
+)
+"""The columns :func:`metrics_table` prints unless told otherwise."""
+
+
+# --------------------------------------------------------------------------------------------
+# Inputs
+# --------------------------------------------------------------------------------------------
+
+
+def _array(name: str, value: object, shape_tail: tuple[int, ...]) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail:
+        want = "(n" + "".join(f", {s}" for s in shape_tail) + ")"
+        raise ParameterError(f"metrics: {name} must have shape {want}, got {arr.shape}")
+    return arr
+
+
+def _onset_list(onsets: Onsets | None) -> list[tuple[str | None, float]]:
+    """Normalise ``onsets`` to a list of ``(channel, onset)`` pairs, in the order given."""
+    if onsets is None:
+        return []
+    if isinstance(onsets, Mapping):
+        items: Iterable[Any] = onsets.items()
+    else:
+        items = onsets
+    out: list[tuple[str | None, float]] = []
+    for item in items:
+        if isinstance(item, (int, float, np.floating, np.integer)) and not isinstance(item, bool):
+            channel, onset = None, item
+        else:
+            try:
+                channel, onset = item
+            except (TypeError, ValueError):
+                raise ParameterError(
+                    f"metrics: each onset must be a number or a (channel, time) pair, got {item!r}"
+                ) from None
+        onset = float(onset)
+        if not math.isfinite(onset):
+            raise ParameterError(f"metrics: onset times must be finite, got {onset!r}")
+        out.append((None if channel is None else str(channel), onset))
+    return out
+
+
+def onsets_of(scenario: Scenario) -> list[tuple[str, float]]:
+    """The ``(channel, onset)`` pairs of the scenario's step disturbances with a non-zero
+    magnitude, in :data:`~quadctl.scenario.CHANNELS` order."""
+    d = scenario.disturbances
+    return [(c, float(t)) for c, m, t in zip(CHANNELS, d.magnitude, d.onset, strict=True) if m != 0.0]
+
+
+def rotor_squared_speeds(control: object, params: QuadParams) -> np.ndarray:
+    """Squared rotor speeds ``Omega_i^2`` (rad^2/s^2, shape (n, 4)) from ``[T, tau1, tau2, tau3]``
+    by the closed-form inverse of the mixer, eq. (1) (docs/algorithm.md section 4).
+
+    Negative values mean the command cannot be produced by any rotor speeds."""
+    u = _array("control", control, (4,))
+    b, kappa, d = params.b, params.kappa, params.d
+    thrust = u[:, 0] / (4.0 * b)
+    roll = u[:, 1] / (2.0 * d * b)
+    pitch = u[:, 2] / (2.0 * d * b)
+    yaw = u[:, 3] / (4.0 * kappa)
+    return np.stack(
+        [thrust + roll + yaw, thrust + pitch - yaw, thrust - roll + yaw, thrust - pitch - yaw],
+        axis=1,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Reductions
+# --------------------------------------------------------------------------------------------
+
+
+def _floats(v: np.ndarray) -> list[float]:
+    return [float(x) for x in v]
+
+
+def _rms_cols(e: np.ndarray) -> list[float]:
+    if len(e) == 0:
+        return [math.nan] * e.shape[1]
+    return _floats(np.sqrt(np.mean(e * e, axis=0)))
+
+
+def _rms_total(e: np.ndarray) -> float:
+    if len(e) == 0:
+        return math.nan
+    return float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
+
+
+def _max_cols(e: np.ndarray) -> list[float]:
+    if len(e) == 0:
+        return [math.nan] * e.shape[1]
+    return _floats(np.max(np.abs(e), axis=0))
+
+
+def _max_total(e: np.ndarray) -> float:
+    if len(e) == 0:
+        return math.nan
+    return float(np.max(np.sqrt(np.sum(e * e, axis=1))))
+
+
+def _recovery(
+    t: np.ndarray, norm: np.ndarray, onsets: list[tuple[str | None, float]], band: float
+) -> list[dict[str, Any]]:
+    order = sorted(range(len(onsets)), key=lambda i: (onsets[i][1], i))
+    times = sorted({onset for _, onset in onsets})
+    outside = ~(norm <= band)  # a non-finite error counts as outside
+    out: list[dict[str, Any]] = []
+    for i in order:
+        channel, onset = onsets[i]
+        later = [x for x in times if x > onset]
+        if later:
+            in_window = (t >= onset) & (t < later[0])
+        else:
+            in_window = t >= onset
+        idx = np.flatnonzero(in_window)
+        if len(idx) == 0:
+            rec: float | None = math.nan
+        else:
+            out_idx = idx[outside[idx]]
+            if len(out_idx) == 0:
+                rec = 0.0
+            elif out_idx[-1] == idx[-1]:
+                rec = None
+            else:
+                rec = float(t[out_idx[-1] + 1] - onset)
+        out.append({"channel": channel, "onset": onset, "recovery_time": rec})
+    return out
+
+
+def compute_metrics(
+    t: object,
+    state: object,
+    reference: object,
+    control: object,
+    params: QuadParams,
+    onsets: Onsets | None,
+    final_window: float = 5.0,
+    recovery_band: float = 0.05,
+    transient: float = 5.0,
+) -> dict[str, Any]:
+    """The metrics of docs/metrics.md over one flight's arrays.
+
+    ``t (n,)`` s, uniformly spaced; ``state``, ``reference (n, 12)`` in the layout of
+    :data:`~quadctl.result.STATE_LABELS`; ``control (n, 4)`` ``[T, tau1, tau2, tau3]``;
+    ``params`` supplies ``b, kappa, d, omega_max`` for the rotor metrics; ``onsets`` the
+    disturbance onsets, as a mapping ``{channel: time}``, a sequence of ``(channel, time)``
+    pairs or bare times. ``final_window`` (s), ``recovery_band`` (m) and ``transient`` (s) are
+    the parameters of the steady-state, recovery and after-transient metrics.
+
+    Returns a dict with the keys of :data:`METRIC_KEYS`: scalars as ``float``, per-axis or
+    per-channel vectors as lists of ``float``, ``recovery`` as a list of dicts
+    ``{"channel", "onset", "recovery_time"}`` sorted by onset.
+    """
+    tt = np.asarray(t, dtype=float)
+    if tt.ndim != 1 or len(tt) == 0:
+        raise ParameterError(f"metrics: t must be a non-empty 1-D array, got shape {tt.shape}")
+    n = len(tt)
+    x = _array("state", state, (12,))
+    r = _array("reference", reference, (12,))
+    u = _array("control", control, (4,))
+    for name, arr in (("state", x), ("reference", r), ("control", u)):
+        if len(arr) != n:
+            raise ParameterError(f"metrics: {name} has {len(arr)} rows but t has {n} samples")
+    if not isinstance(params, QuadParams):
+        raise ParameterError("metrics: params must be a QuadParams")
+    for name, value in (("final_window", final_window), ("recovery_band", recovery_band), ("transient", transient)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+            raise ParameterError(f"metrics: {name} must be a finite number, got {value!r}")
+    if recovery_band < 0 or final_window < 0:
+        raise ParameterError("metrics: recovery_band and final_window must be >= 0")
+    if not np.all(np.isfinite(tt)):
+        raise ParameterError("metrics: t must be finite")
+    h = float(tt[1] - tt[0]) if n >= 2 else 0.0
+    if n >= 2 and not h > 0.0:
+        raise ParameterError(f"metrics: t must be increasing, got t[1] - t[0] = {h!r}")
+    events = _onset_list(onsets)
+
+    e = r - x
+    ep, ea = e[:, 0:3], e[:, 3:6]
+    pos_norm = np.sqrt(np.sum(ep * ep, axis=1))
+    att_norm = np.sqrt(np.sum(ea * ea, axis=1))
+    after = tt >= transient
+    final = tt >= tt[-1] - final_window
+
+    w = rotor_squared_speeds(u, params)
+    w_max = params.omega_max**2
+    negative = np.any(w < 0.0, axis=1)
+    over = np.any(w > w_max, axis=1)
+    feasible_w = w[w >= 0.0]
+
+    m: dict[str, Any] = {
+        "pos_rms": _rms_cols(ep),
+        "pos_rms_total": _rms_total(ep),
+        "pos_max": _max_cols(ep),
+        "pos_max_total": _max_total(ep),
+        "att_rms": _rms_cols(ea),
+        "att_rms_total": _rms_total(ea),
+        "att_max": _max_cols(ea),
+        "att_max_total": _max_total(ea),
+        "pos_rms_after_transient": _rms_cols(ep[after]),
+        "pos_rms_after_transient_total": _rms_total(ep[after]),
+        "pos_max_after_transient": _max_cols(ep[after]),
+        "pos_max_after_transient_total": _max_total(ep[after]),
+        "att_rms_after_transient": _rms_cols(ea[after]),
+        "att_rms_after_transient_total": _rms_total(ea[after]),
+        "att_max_after_transient": _max_cols(ea[after]),
+        "att_max_after_transient_total": _max_total(ea[after]),
+        "pos_iae": _floats(np.sum(np.abs(ep), axis=0) * h),
+        "pos_ise": _floats(np.sum(ep * ep, axis=0) * h),
+        "att_iae": _floats(np.sum(np.abs(ea), axis=0) * h),
+        "att_ise": _floats(np.sum(ea * ea, axis=0) * h),
+        "steady_state_pos": _rms_cols(ep[final]),
+        "steady_state_pos_total": _rms_total(ep[final]),
+        "steady_state_att": _rms_cols(ea[final]),
+        "steady_state_att_total": _rms_total(ea[final]),
+        "final_pos_error": float(pos_norm[-1]),
+        "final_att_error": float(att_norm[-1]),
+        "recovery": _recovery(tt, pos_norm, events, float(recovery_band)),
+        "control_effort": _floats(np.sum(u * u, axis=0) * h),
+        "chattering": _floats(np.sum(np.abs(np.diff(u, axis=0)), axis=0)),
+        "rotor_speed_max": float(np.sqrt(np.max(feasible_w))) if feasible_w.size else math.nan,
+        "rotor_infeasible_share": float(np.mean(negative | over)),
+        "rotor_negative_share": float(np.mean(negative)),
+        "rotor_over_limit_share": float(np.mean(over)),
+    }
+    return m
+
+
+def metrics_of(result: SimResult, **kw: Any) -> dict[str, Any]:
+    """:func:`compute_metrics` over a :class:`~quadctl.result.SimResult`'s arrays, with the
+    vehicle of its scenario and the onsets of its non-zero disturbances (:func:`onsets_of`).
+    Keyword arguments (``final_window``, ``recovery_band``, ``transient``) are passed on."""
+    if not isinstance(result, SimResult):
+        raise ParameterError(f"metrics_of needs a SimResult, got {type(result).__name__}")
+    return compute_metrics(
+        result.t,
+        result.state,
+        result.reference,
+        result.control,
+        result.scenario.params,
+        onsets_of(result.scenario),
+        **kw,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Table
+# --------------------------------------------------------------------------------------------
+
+
+def _fmt_number(v: object) -> str:
+    if v is None:
+        return "never"
+    if isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool):
+        f = float(v)
+        if math.isnan(f):
+            return "n/a"
+        return f"{f:.4g}"
+    return str(v)
+
+
+def _fmt_value(key: str, v: object) -> str:
+    if key == "recovery" and isinstance(v, list):
+        if not v:
+            return "-"
+        parts = []
+        for item in v:
+            if isinstance(item, Mapping):
+                name = item.get("channel") or f"{float(item.get('onset', math.nan)):g}s"
+                parts.append(f"{name}:{_fmt_number(item.get('recovery_time'))}")
+            else:
+                parts.append(_fmt_number(item))
+        return " ".join(parts)
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_fmt_number(x) for x in v) + "]"
+    return _fmt_number(v)
+
+
+def _rows(results: object) -> list[tuple[str, Mapping[str, Any]]]:
+    if isinstance(results, SimResult):
+        results = [results]
+    if isinstance(results, Mapping):
+        if results and all(isinstance(v, Mapping) for v in results.values()):
+            return [(str(k), v) for k, v in results.items()]
+        return [("", results)]  # a single metrics dict
+    if not isinstance(results, Sequence) or isinstance(results, (str, bytes)):
+        raise ParameterError("metrics_table needs SimResults or a dict of name -> metrics")
+    items = list(results)
+    names = [r.controller if isinstance(r, SimResult) else "" for r in items]
+    rows: list[tuple[str, Mapping[str, Any]]] = []
+    for r, name in zip(items, names, strict=True):
+        if not isinstance(r, SimResult):
+            raise ParameterError(f"metrics_table: expected a SimResult, got {type(r).__name__}")
+        if names.count(name) > 1:
+            name = f"{name} ({r.scenario.name}, {r.backend})"
+        if not r.completed:
+            name = f"{name} [{r.status} at {r.t_end:g} s]"
+        rows.append((name, r.metrics if r.metrics else metrics_of(r)))
+    return rows
+
+
+def metrics_table(results: object, keys: Sequence[str] = DEFAULT_TABLE_KEYS) -> str:
+    """A plain-text table, one row per result (or per entry of a ``{name: metrics}`` dict),
+    one column per key, with the unit in the header.
+
+    A :class:`~quadctl.result.SimResult` contributes its ``metrics`` when it has them (they are
+    computed over the full-rate flight), else :func:`metrics_of` of its arrays. A missing key
+    prints as ``-``, a recovery that never happens as ``never``, an undefined value as ``n/a``.
+    """
+    rows = _rows(results)
+    header = ["controller"] + [f"{k} [{METRIC_UNITS[k]}]" if k in METRIC_UNITS else k for k in keys]
+    body = [[name] + [_fmt_value(k, m[k]) if k in m else "-" for k in keys] for name, m in rows]
+    widths = [max(len(row[i]) for row in [header] + body) for i in range(len(header))]
+
+    def line(cells: list[str]) -> str:
+        padded = [c.ljust(wd) if i == 0 else c.rjust(wd) for i, (c, wd) in enumerate(zip(cells, widths, strict=True))]
+        return "  ".join(padded).rstrip()
+
+    sep = "  ".join("-" * wd for wd in widths)
+    return "\n".join([line(header), sep] + [line(row) for row in body])
