@@ -65,6 +65,25 @@ impl Flight {
         Ok(*self)
     }
 
+    /// Example 4.1 of the paper: the circle of
+    /// [`Harmonic::paper_4_1`](crate::trajectory::Harmonic::paper_4_1), the disturbance steps
+    /// of [`Disturbances::paper_steps`], the uncertainty on, 1 kHz with one RK4 step per
+    /// period, 40 s, starting at rest from `xi = [0.45, 0.05, 0.45]`, `eta = [0.1, 0.1, 0.1]`.
+    pub fn paper_4_1() -> Self {
+        let mut s0 = State::zeros();
+        s0.as_mut_slice()[..6].copy_from_slice(&[0.45, 0.05, 0.45, 0.1, 0.1, 0.1]);
+        Flight {
+            params: QuadParams::default(),
+            trajectory: AnyTrajectory::Harmonic(crate::trajectory::Harmonic::paper_4_1()),
+            initial_state: s0,
+            disturbances: Disturbances::paper_steps(),
+            uncertainty: true,
+            rate_hz: 1000.0,
+            substeps: 1,
+            duration: 40.0,
+        }
+    }
+
     /// Control periods `N = round(duration * rate_hz)`; a flight records `N + 1` samples.
     pub fn steps(&self) -> u64 {
         round(self.duration * self.rate_hz) as u64
@@ -77,7 +96,14 @@ impl Flight {
 
     /// Integrate the plant over control period `k` (from `t = k h`) under control `u` and the
     /// disturbance force/torque held over the period.
-    pub fn plant_step(&self, s: &State, k: u64, u: &[f64; 4], force: Vector3<f64>, torque: Vector3<f64>) -> State {
+    pub fn plant_step(
+        &self,
+        s: &State,
+        k: u64,
+        u: &[f64; 4],
+        force: Vector3<f64>,
+        torque: Vector3<f64>,
+    ) -> State {
         let h = self.period();
         let ext = External {
             force,
@@ -116,7 +142,11 @@ pub fn check_envelope(s: &State) -> Option<Violation> {
             });
         }
         if v.abs() > bound {
-            return Some(Violation { index: i, value: v, bound });
+            return Some(Violation {
+                index: i,
+                value: v,
+                bound,
+            });
         }
     }
     None
@@ -177,7 +207,11 @@ impl<A: Recorder, B: Recorder> Recorder for (A, B) {
 }
 
 /// Fly `flight` with `controller` (reset first), sending every sample to `recorder`.
-pub fn fly<C: Controller, R: Recorder>(flight: &Flight, controller: &mut C, recorder: &mut R) -> Outcome {
+pub fn fly<C: Controller, R: Recorder>(
+    flight: &Flight,
+    controller: &mut C,
+    recorder: &mut R,
+) -> Outcome {
     let n = flight.steps();
     let h = flight.period();
     let mut s = flight.initial_state;
@@ -188,17 +222,40 @@ pub fn fly<C: Controller, R: Recorder>(flight: &Flight, controller: &mut C, reco
         let r = flight.trajectory.sample(t);
         let u = controller.update(t, &s, &r);
         if u.iter().any(|x| !x.is_finite()) {
-            return diverged(k, h, t, Violation { index: 12, value: f64::NAN, bound: f64::NAN });
+            return diverged(
+                k,
+                h,
+                t,
+                Violation {
+                    index: 12,
+                    value: f64::NAN,
+                    bound: f64::NAN,
+                },
+            );
         }
-        let noise = if k < n { flight.disturbances.noise_at(k) } else { [0.0; 6] };
+        let noise = if k < n {
+            flight.disturbances.noise_at(k)
+        } else {
+            [0.0; 6]
+        };
         let d = controller.diagnostics();
         recorder.record(&Sample {
             k,
             t,
             state: &s,
             reference: [
-                r.pos[0], r.pos[1], r.pos[2], d.eta_r[0], d.eta_r[1], d.eta_r[2], r.vel[0], r.vel[1], r.vel[2],
-                d.eta_r_d[0], d.eta_r_d[1], d.eta_r_d[2],
+                r.pos[0],
+                r.pos[1],
+                r.pos[2],
+                d.eta_r[0],
+                d.eta_r[1],
+                d.eta_r[2],
+                r.vel[0],
+                r.vel[1],
+                r.vel[2],
+                d.eta_r_d[0],
+                d.eta_r_d[1],
+                d.eta_r_d[2],
             ],
             control: u,
             diagnostics: d,
@@ -225,10 +282,18 @@ pub fn fly<C: Controller, R: Recorder>(flight: &Flight, controller: &mut C, reco
 fn diverged(samples: u64, h: f64, t_last: f64, v: Violation) -> Outcome {
     Outcome {
         status: Status::Diverged,
-        t_end: if samples == 0 { 0.0 } else { (samples - 1) as f64 * h },
+        t_end: if samples == 0 {
+            0.0
+        } else {
+            (samples - 1) as f64 * h
+        },
         samples,
         violation: Some(v),
-        t_violation: if v.index == 12 { t_last } else { samples as f64 * h },
+        t_violation: if v.index == 12 {
+            t_last
+        } else {
+            samples as f64 * h
+        },
     }
 }
 
@@ -236,21 +301,9 @@ fn diverged(samples: u64, h: f64, t_last: f64, v: Violation) -> Outcome {
 mod tests {
     use super::*;
     use crate::controller::{AnyController, ControllerKind, Gains};
-    use crate::trajectory::Harmonic;
 
     pub(crate) fn paper_4_1() -> Flight {
-        let mut s0 = State::zeros();
-        s0.as_mut_slice()[..6].copy_from_slice(&[0.45, 0.05, 0.45, 0.1, 0.1, 0.1]);
-        Flight {
-            params: QuadParams::default(),
-            trajectory: AnyTrajectory::Harmonic(Harmonic::paper_4_1()),
-            initial_state: s0,
-            disturbances: Disturbances::paper_steps(),
-            uncertainty: true,
-            rate_hz: 1000.0,
-            substeps: 1,
-            duration: 40.0,
-        }
+        Flight::paper_4_1()
     }
 
     struct Errors {
@@ -273,21 +326,41 @@ mod tests {
     #[test]
     fn example_4_1_tracks_with_the_proposed_controller() {
         let flight = paper_4_1().validate().unwrap();
-        let mut c = AnyController::new(ControllerKind::RbfnnIntSmc, &flight.params, &Gains::default(), 1000.0).unwrap();
-        let mut rec = Errors { max_after: 0.0, samples: 0 };
+        let mut c = AnyController::new(
+            ControllerKind::RbfnnIntSmc,
+            &flight.params,
+            &Gains::default(),
+            1000.0,
+        )
+        .unwrap();
+        let mut rec = Errors {
+            max_after: 0.0,
+            samples: 0,
+        };
         let out = fly(&flight, &mut c, &mut rec);
         assert_eq!(out.status, Status::Completed);
         assert_eq!(rec.samples, 40_001);
         assert_eq!(out.t_end, 40.0);
-        assert!(rec.max_after < 0.2, "position error after 8 s reaches {} m", rec.max_after);
+        assert!(
+            rec.max_after < 0.2,
+            "position error after 8 s reaches {} m",
+            rec.max_after
+        );
     }
 
     #[test]
     fn a_diverging_flight_stops_with_its_time() {
         let flight = paper_4_1();
-        let gains = Gains { kv: 1e6, ..Gains::default() };
-        let mut c = AnyController::new(ControllerKind::PdIntSmc, &flight.params, &gains, 1000.0).unwrap();
-        let mut rec = Errors { max_after: 0.0, samples: 0 };
+        let gains = Gains {
+            kv: 1e6,
+            ..Gains::default()
+        };
+        let mut c =
+            AnyController::new(ControllerKind::PdIntSmc, &flight.params, &gains, 1000.0).unwrap();
+        let mut rec = Errors {
+            max_after: 0.0,
+            samples: 0,
+        };
         let out = fly(&flight, &mut c, &mut rec);
         assert_eq!(out.status, Status::Diverged);
         assert!(out.violation.is_some());
@@ -303,9 +376,15 @@ mod tests {
         assert_eq!(check_envelope(&s).unwrap().index, 4);
         s[4] = f64::NAN;
         assert!(check_envelope(&s).unwrap().bound.is_nan());
-        let bad = Flight { rate_hz: 0.0, ..paper_4_1() };
+        let bad = Flight {
+            rate_hz: 0.0,
+            ..paper_4_1()
+        };
         assert_eq!(bad.validate().unwrap_err().field(), "rate_hz");
-        let bad = Flight { substeps: 0, ..paper_4_1() };
+        let bad = Flight {
+            substeps: 0,
+            ..paper_4_1()
+        };
         assert_eq!(bad.validate().unwrap_err().field(), "substeps");
     }
 }

@@ -59,10 +59,17 @@ impl Disturbances {
     pub fn at(&self, t: f64, noise: &[f64; 6]) -> (Vector3<f64>, Vector3<f64>) {
         let mut v = [0.0; 6];
         for c in 0..6 {
-            let step = if t >= self.onset[c] { self.magnitude[c] } else { 0.0 };
+            let step = if t >= self.onset[c] {
+                self.magnitude[c]
+            } else {
+                0.0
+            };
             v[c] = step + noise[c];
         }
-        (Vector3::new(v[0], v[1], v[2]), Vector3::new(v[3], v[4], v[5]))
+        (
+            Vector3::new(v[0], v[1], v[2]),
+            Vector3::new(v[3], v[4], v[5]),
+        )
     }
 }
 

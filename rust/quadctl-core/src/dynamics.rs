@@ -77,18 +77,22 @@ pub fn coriolis_matrix(eta: &Vector3<f64>, eta_d: &Vector3<f64>, p: &QuadParams)
     let (ixx, iyy, izz) = (p.ixx, p.iyy, p.izz);
     let (sf2, cf2, ct2) = (sf * sf, cf * cf, ct * ct);
 
-    let c12 = (iyy - izz) * (td * cf * sf + pd * sf2 * ct) + (izz - iyy) * pd * cf2 * ct - ixx * pd * ct;
+    let c12 =
+        (iyy - izz) * (td * cf * sf + pd * sf2 * ct) + (izz - iyy) * pd * cf2 * ct - ixx * pd * ct;
     let c13 = (izz - iyy) * pd * cf * sf * ct2;
-    let c21 = (izz - iyy) * (td * cf * sf + pd * sf2 * ct) + (iyy - izz) * pd * cf2 * ct + ixx * pd * ct;
+    let c21 =
+        (izz - iyy) * (td * cf * sf + pd * sf2 * ct) + (iyy - izz) * pd * cf2 * ct + ixx * pd * ct;
     let c22 = (izz - iyy) * fd * cf * sf;
     let c23 = -ixx * pd * st * ct + iyy * pd * sf2 * st * ct + izz * pd * cf2 * st * ct;
     let c31 = (iyy - izz) * pd * ct2 * sf * cf - ixx * td * ct;
-    let c32 = (izz - iyy) * (td * cf * sf * st + fd * sf2 * ct) + (iyy - izz) * fd * cf2 * ct
+    let c32 = (izz - iyy) * (td * cf * sf * st + fd * sf2 * ct)
+        + (iyy - izz) * fd * cf2 * ct
         + ixx * pd * st * ct
         - iyy * pd * sf2 * st * ct
         - izz * pd * cf2 * st * ct;
-    let c33 = (iyy - izz) * fd * cf * sf * ct2 - iyy * td * sf2 * ct * st - izz * td * cf2 * ct * st
-        + ixx * td * ct * st;
+    let c33 =
+        (iyy - izz) * fd * cf * sf * ct2 - iyy * td * sf2 * ct * st - izz * td * cf2 * ct * st
+            + ixx * td * ct * st;
     Matrix3::new(0.0, c12, c13, c21, c22, c23, c31, c32, c33)
 }
 
@@ -127,7 +131,8 @@ pub fn state_derivative(t: f64, s: &State, u: &[f64; 4], p: &QuadParams, ext: &E
     let rhs = Vector3::new(u[1], u[2], u[3]) - c * eta_d - ext.torque;
     let eta_dd = solve3(&m, &rhs);
     State::from_column_slice(&[
-        s[6], s[7], s[8], s[9], s[10], s[11], acc[0], acc[1], acc[2], eta_dd[0], eta_dd[1], eta_dd[2],
+        s[6], s[7], s[8], s[9], s[10], s[11], acc[0], acc[1], acc[2], eta_dd[0], eta_dd[1],
+        eta_dd[2],
     ])
 }
 
@@ -147,7 +152,10 @@ mod tests {
     pub(crate) struct Lcg(u64);
     impl Lcg {
         pub(crate) fn next(&mut self, lo: f64, hi: f64) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
         }
     }
@@ -172,7 +180,11 @@ mod tests {
         let p = params();
         let mut rng = Lcg(1);
         for _ in 0..50 {
-            let eta = Vector3::new(rng.next(-1.2, 1.2), rng.next(-1.2, 1.2), rng.next(-3.0, 3.0));
+            let eta = Vector3::new(
+                rng.next(-1.2, 1.2),
+                rng.next(-1.2, 1.2),
+                rng.next(-3.0, 3.0),
+            );
             // W maps Euler rates to body rates (the inverse of eq. 3's W_BE).
             let (sf, cf, st, ct) = (sin(eta[0]), cos(eta[0]), sin(eta[1]), cos(eta[1]));
             let w = Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct);
@@ -187,8 +199,16 @@ mod tests {
         let p = params();
         let mut rng = Lcg(2);
         for _ in 0..200 {
-            let eta = Vector3::new(rng.next(-1.3, 1.3), rng.next(-1.3, 1.3), rng.next(-3.0, 3.0));
-            let eta_d = Vector3::new(rng.next(-5.0, 5.0), rng.next(-5.0, 5.0), rng.next(-5.0, 5.0));
+            let eta = Vector3::new(
+                rng.next(-1.3, 1.3),
+                rng.next(-1.3, 1.3),
+                rng.next(-3.0, 3.0),
+            );
+            let eta_d = Vector3::new(
+                rng.next(-5.0, 5.0),
+                rng.next(-5.0, 5.0),
+                rng.next(-5.0, 5.0),
+            );
             let n = mdot(&eta, &eta_d, &p) - 2.0 * coriolis_matrix(&eta, &eta_d, &p);
             let asym = (n + n.transpose()).abs().max();
             assert!(asym < 1e-8, "Mdot - 2C not skew: {asym:e}");
@@ -201,8 +221,16 @@ mod tests {
         let mut rng = Lcg(3);
         let h = 1e-6;
         for _ in 0..200 {
-            let eta = Vector3::new(rng.next(-1.3, 1.3), rng.next(-1.3, 1.3), rng.next(-3.0, 3.0));
-            let eta_d = Vector3::new(rng.next(-5.0, 5.0), rng.next(-5.0, 5.0), rng.next(-5.0, 5.0));
+            let eta = Vector3::new(
+                rng.next(-1.3, 1.3),
+                rng.next(-1.3, 1.3),
+                rng.next(-3.0, 3.0),
+            );
+            let eta_d = Vector3::new(
+                rng.next(-5.0, 5.0),
+                rng.next(-5.0, 5.0),
+                rng.next(-5.0, 5.0),
+            );
             let ke = |e: &Vector3<f64>| (eta_d.transpose() * mass_matrix(e, &p) * eta_d)[0];
             let mut grad = Vector3::zeros();
             for i in 0..3 {
@@ -214,7 +242,11 @@ mod tests {
             }
             let christoffel = mdot(&eta, &eta_d, &p) * eta_d - grad * 0.5;
             let c = coriolis_matrix(&eta, &eta_d, &p) * eta_d;
-            assert!((c - christoffel).abs().max() < 1e-8, "C eta_d off by {:e}", (c - christoffel).abs().max());
+            assert!(
+                (c - christoffel).abs().max() < 1e-8,
+                "C eta_d off by {:e}",
+                (c - christoffel).abs().max()
+            );
         }
     }
 
@@ -222,7 +254,13 @@ mod tests {
     fn hover_is_an_equilibrium() {
         let p = QuadParams::default();
         let s = State::zeros();
-        let d = state_derivative(0.0, &s, &[p.m * p.g, 0.0, 0.0, 0.0], &p, &External::default());
+        let d = state_derivative(
+            0.0,
+            &s,
+            &[p.m * p.g, 0.0, 0.0, 0.0],
+            &p,
+            &External::default(),
+        );
         assert!(d.abs().max() < 1e-15);
     }
 

@@ -29,7 +29,7 @@ pub fn standard_normal(seed: u64, k: u64, c: usize) -> f64 {
     let u2 = uniform(seed, 2 * j + 1);
     let radius = sqrt(-2.0 * ln(1.0 - u1));
     let angle = 2.0 * core::f64::consts::PI * u2;
-    if c % 2 == 0 {
+    if c.is_multiple_of(2) {
         radius * cos(angle)
     } else {
         radius * sin(angle)

@@ -58,7 +58,10 @@ mod tests {
     #[test]
     fn defaults_are_table_1_and_valid() {
         let p = QuadParams::default();
-        assert_eq!((p.m, p.g, p.d, p.ixx, p.iyy, p.izz), (0.74, 9.81, 0.2, 0.004, 0.004, 0.0084));
+        assert_eq!(
+            (p.m, p.g, p.d, p.ixx, p.iyy, p.izz),
+            (0.74, 9.81, 0.2, 0.004, 0.004, 0.0084)
+        );
         assert!(p.validate().is_ok());
         let bad = QuadParams { ixx: 0.0, ..p };
         assert_eq!(bad.validate().unwrap_err().field(), "params.ixx");

@@ -62,7 +62,7 @@ impl TrajectoryRecorder {
 
 impl Recorder for TrajectoryRecorder {
     fn record(&mut self, s: &Sample<'_>) {
-        if s.k % self.every != 0 {
+        if !s.k.is_multiple_of(self.every) {
             return;
         }
         let d = s.diagnostics;

@@ -212,7 +212,9 @@ impl Trajectory for Waypoints {
     }
 }
 
-/// The trajectories a scenario can name, as one value (no heap, no dynamic dispatch).
+/// The trajectories a scenario can name, as one value (no heap, no dynamic dispatch; the
+/// waypoint table lives inline).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum AnyTrajectory {
     Harmonic(Harmonic),
@@ -259,12 +261,19 @@ mod tests {
 
     #[test]
     fn waypoints_rest_at_the_joins() {
-        let pts = [[0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 1.0, 0.5], [1.0, 2.0, 1.0, 0.5]];
+        let pts = [
+            [0.0, 0.0, 0.0, 0.0],
+            [1.0, 0.0, 1.0, 0.5],
+            [1.0, 2.0, 1.0, 0.5],
+        ];
         let w = Waypoints::new(&pts, &[4.0, 5.0]).unwrap();
         assert_eq!(w.total_duration(), 9.0);
         for t in [0.0, 4.0, 9.0, 20.0] {
             let s = w.sample(t);
-            assert!(s.vel.norm() < 1e-12 && s.acc.norm() < 1e-9, "not at rest at {t}");
+            assert!(
+                s.vel.norm() < 1e-12 && s.acc.norm() < 1e-9,
+                "not at rest at {t}"
+            );
         }
         let mid = w.sample(2.0);
         assert!((mid.pos - Vector3::new(0.5, 0.0, 0.5)).norm() < 1e-12);

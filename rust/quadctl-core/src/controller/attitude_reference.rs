@@ -23,11 +23,16 @@ pub struct AttitudeCommand {
 /// `u1 = m a_x / T`, `u2 = m a_y / T` (the force reading of `paper-notes.md`); the arcsin
 /// arguments are clamped to `[-1, 1]` and every clamp is flagged. The measured yaw rotates the
 /// thrust (eq. 11), so it is the one used in (25).
-pub fn thrust_and_attitude(a: &Vector3<f64>, s: &State, p: &QuadParams, thrust_min: f64) -> AttitudeCommand {
+pub fn thrust_and_attitude(
+    a: &Vector3<f64>,
+    s: &State,
+    p: &QuadParams,
+    thrust_min: f64,
+) -> AttitudeCommand {
     let mut flags = 0;
     let mut thrust = p.m * a[2] / (cos(s[4]) * cos(s[3]));
-    // `!(x >= floor)` also catches a NaN, so the floor keeps the division below finite.
-    if !(thrust >= thrust_min) {
+    // A NaN thrust is floored too, so the division below stays finite.
+    if thrust.is_nan() || thrust < thrust_min {
         thrust = thrust_min;
         flags |= FLAG_THRUST_FLOOR;
     }

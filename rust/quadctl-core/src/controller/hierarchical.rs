@@ -13,8 +13,14 @@ use crate::trajectory::RefSample;
 pub trait PositionLaw {
     fn reset(&mut self);
     /// One period of length `h`; may fill `f_hat` and `w_norm` of `diag`.
-    fn desired_acceleration(&mut self, s: &State, r: &RefSample, p: &QuadParams, h: f64, diag: &mut Diagnostics)
-        -> Vector3<f64>;
+    fn desired_acceleration(
+        &mut self,
+        s: &State,
+        r: &RefSample,
+        p: &QuadParams,
+        h: f64,
+        diag: &mut Diagnostics,
+    ) -> Vector3<f64>;
 }
 
 /// A rotational law: the generalized torques `tau` that track the attitude references.
@@ -69,7 +75,9 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
 
     fn update(&mut self, _t: f64, s: &State, r: &RefSample) -> [f64; 4] {
         let mut diag = Diagnostics::default();
-        let a = self.position.desired_acceleration(s, r, &self.params, self.h, &mut diag);
+        let a = self
+            .position
+            .desired_acceleration(s, r, &self.params, self.h, &mut diag);
         let cmd = thrust_and_attitude(&a, s, &self.params, self.thrust_min);
         let phi = self.phi_filter.update(cmd.phi, self.h);
         let theta = self.theta_filter.update(cmd.theta, self.h);

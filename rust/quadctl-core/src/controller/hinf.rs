@@ -52,7 +52,8 @@ impl AttitudeLaw for HinfAttitude {
         // X y = M^-1 (C + wu^-2 I) y, applied to vectors without forming M^-1.
         let x = |y: &Vector3<f64>| solve3(&m, &(cw * y));
         let ratio = self.w3 / self.w1;
-        let feedback = ed * self.k + x(&ed) + e * ratio + x(&e) * self.k + x(&self.integral) * ratio;
+        let feedback =
+            ed * self.k + x(&ed) + e * ratio + x(&e) * self.k + x(&self.integral) * ratio;
         let tau = m * (r.eta_dd - feedback) + c * r.eta_d;
         self.integral += e * h;
         tau

@@ -113,7 +113,9 @@ pub type RbfnnIntSmc = Hierarchical<RbfnnPosition, IntSmcAttitude>;
 /// Backstepping (optionally integral) with nonlinear H-infinity attitude control.
 pub type BacksteppingHinf = Hierarchical<Backstepping, HinfAttitude>;
 
-/// Any shipped controller as one value: static dispatch, no heap.
+/// Any shipped controller as one value: static dispatch, no heap. (The variants differ in
+/// size because the network's weights live inline; boxing them would need an allocator.)
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum AnyController {
     Rbfnn(RbfnnIntSmc),
@@ -122,18 +124,25 @@ pub enum AnyController {
 
 impl AnyController {
     /// Build controller `kind` for `params` and `gains`, running at `rate_hz`.
-    pub fn new(kind: ControllerKind, params: &QuadParams, gains: &Gains, rate_hz: f64) -> Result<Self, CoreError> {
+    pub fn new(
+        kind: ControllerKind,
+        params: &QuadParams,
+        gains: &Gains,
+        rate_hz: f64,
+    ) -> Result<Self, CoreError> {
         let params = params.validate()?;
         let gains = gains.validate()?;
         let rate_hz = crate::error::positive("rate_hz", rate_hz)?;
         Ok(match kind {
-            ControllerKind::RbfnnIntSmc | ControllerKind::PdIntSmc => AnyController::Rbfnn(Hierarchical::new(
-                params,
-                &gains,
-                rate_hz,
-                RbfnnPosition::new(&gains, kind == ControllerKind::RbfnnIntSmc),
-                IntSmcAttitude::new(&gains),
-            )),
+            ControllerKind::RbfnnIntSmc | ControllerKind::PdIntSmc => {
+                AnyController::Rbfnn(Hierarchical::new(
+                    params,
+                    &gains,
+                    rate_hz,
+                    RbfnnPosition::new(&gains, kind == ControllerKind::RbfnnIntSmc),
+                    IntSmcAttitude::new(&gains),
+                ))
+            }
             ControllerKind::BsNlHinf | ControllerKind::IntBsNlHinf => {
                 let integral = kind == ControllerKind::IntBsNlHinf;
                 AnyController::Backstepping(Hierarchical::new(
@@ -206,6 +215,9 @@ mod tests {
         for k in ControllerKind::ALL {
             assert_eq!(ControllerKind::from_name(k.name()).unwrap(), k);
         }
-        assert_eq!(ControllerKind::from_name("pid").unwrap_err().field(), "controller");
+        assert_eq!(
+            ControllerKind::from_name("pid").unwrap_err().field(),
+            "controller"
+        );
     }
 }

@@ -128,7 +128,11 @@ mod tests {
         for (j, c) in [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5].iter().enumerate() {
             let d2 = 10.15 - 21.0 * c + 15.0 * c * c;
             let expected = (-d2 / 25.0f64).exp();
-            assert!((p[j] - expected).abs() < 1e-14, "node {j}: {} vs {expected}", p[j]);
+            assert!(
+                (p[j] - expected).abs() < 1e-14,
+                "node {j}: {} vs {expected}",
+                p[j]
+            );
         }
     }
 

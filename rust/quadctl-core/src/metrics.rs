@@ -1,0 +1,398 @@
+//! Flight metrics computed while the flight runs (docs/metrics.md), so that a batch can keep
+//! metrics only and still measure every sample at the full control rate. Allocation-free.
+//!
+//! The definitions are those of `quadctl.metrics.compute_metrics` (numpy, over recorded
+//! arrays); the Python tests hold the two to agreement. One difference is structural: the
+//! steady-state window is `[duration - final_window, duration]` of the planned flight, so for a
+//! flight that diverged before the window opened the steady-state metrics are NaN.
+
+use crate::closed_loop::{Flight, Recorder, Sample};
+use crate::math::sqrt;
+use crate::mixer::unmix;
+use crate::params::QuadParams;
+
+/// The parameters of the metrics: steady-state window (s), recovery band on the position
+/// error norm (m), and the end of the initial transient (s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MetricsConfig {
+    pub final_window: f64,
+    pub recovery_band: f64,
+    pub transient: f64,
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        Self {
+            final_window: 5.0,
+            recovery_band: 0.05,
+            transient: 5.0,
+        }
+    }
+}
+
+/// Sums and extremes of a 3-axis error over a set of samples.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct ErrorStats {
+    n: u64,
+    sq: [f64; 3],
+    abs: [f64; 3],
+    max: [f64; 3],
+    max_norm: f64,
+}
+
+impl ErrorStats {
+    #[inline]
+    fn add(&mut self, e: &[f64; 3]) {
+        self.n += 1;
+        let mut norm2 = 0.0;
+        for (i, &v) in e.iter().enumerate() {
+            self.sq[i] += v * v;
+            self.abs[i] += v.abs();
+            self.max[i] = self.max[i].max(v.abs());
+            norm2 += v * v;
+        }
+        self.max_norm = self.max_norm.max(sqrt(norm2));
+    }
+
+    fn rms(&self) -> [f64; 3] {
+        if self.n == 0 {
+            return [f64::NAN; 3];
+        }
+        let n = self.n as f64;
+        [
+            sqrt(self.sq[0] / n),
+            sqrt(self.sq[1] / n),
+            sqrt(self.sq[2] / n),
+        ]
+    }
+
+    fn rms_total(&self) -> f64 {
+        if self.n == 0 {
+            return f64::NAN;
+        }
+        sqrt((self.sq[0] + self.sq[1] + self.sq[2]) / self.n as f64)
+    }
+
+    fn maxima(&self) -> ([f64; 3], f64) {
+        if self.n == 0 {
+            ([f64::NAN; 3], f64::NAN)
+        } else {
+            (self.max, self.max_norm)
+        }
+    }
+}
+
+/// RMS and maximum of an error, per axis and of its norm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorSummary {
+    pub rms: [f64; 3],
+    pub rms_total: f64,
+    pub max: [f64; 3],
+    pub max_total: f64,
+}
+
+impl From<&ErrorStats> for ErrorSummary {
+    fn from(s: &ErrorStats) -> Self {
+        let (max, max_total) = s.maxima();
+        Self {
+            rms: s.rms(),
+            rms_total: s.rms_total(),
+            max,
+            max_total,
+        }
+    }
+}
+
+/// Everything `MetricsRecorder` measures (units as in docs/metrics.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlightMetrics {
+    pub pos: ErrorSummary,
+    pub att: ErrorSummary,
+    pub pos_after_transient: ErrorSummary,
+    pub att_after_transient: ErrorSummary,
+    pub pos_iae: [f64; 3],
+    pub pos_ise: [f64; 3],
+    pub att_iae: [f64; 3],
+    pub att_ise: [f64; 3],
+    pub steady_state_pos: [f64; 3],
+    pub steady_state_pos_total: f64,
+    pub steady_state_att: [f64; 3],
+    pub steady_state_att_total: f64,
+    pub final_pos_error: f64,
+    pub final_att_error: f64,
+    /// Per disturbance channel: seconds to recover into the band, `INFINITY` for never, NaN
+    /// when the channel has no disturbance or the flight ended before its onset.
+    pub recovery: [f64; 6],
+    pub control_effort: [f64; 4],
+    pub chattering: [f64; 4],
+    pub rotor_speed_max: f64,
+    pub rotor_infeasible_share: f64,
+    pub rotor_negative_share: f64,
+    pub rotor_over_limit_share: f64,
+}
+
+/// Recovery bookkeeping of one disturbance onset.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Window {
+    active: bool,
+    onset: f64,
+    end: f64,
+    samples: u64,
+    last_outside: Option<u64>,
+    last_sample_outside: bool,
+}
+
+/// A [`Recorder`] that accumulates [`FlightMetrics`] sample by sample.
+#[derive(Debug, Clone)]
+pub struct MetricsRecorder {
+    cfg: MetricsConfig,
+    params: QuadParams,
+    h: f64,
+    final_start: f64,
+    all_pos: ErrorStats,
+    all_att: ErrorStats,
+    after_pos: ErrorStats,
+    after_att: ErrorStats,
+    final_pos: ErrorStats,
+    final_att: ErrorStats,
+    last_pos_norm: f64,
+    last_att_norm: f64,
+    windows: [Window; 6],
+    effort: [f64; 4],
+    chatter: [f64; 4],
+    previous_u: Option<[f64; 4]>,
+    rotor_w_max: f64,
+    negative: u64,
+    over: u64,
+    infeasible: u64,
+}
+
+impl MetricsRecorder {
+    /// Metrics of `flight` (its period, planned duration, vehicle and disturbance onsets).
+    pub fn new(flight: &Flight, cfg: MetricsConfig) -> Self {
+        let h = flight.period();
+        let mut windows = [Window::default(); 6];
+        let d = &flight.disturbances;
+        for (c, window) in windows.iter_mut().enumerate() {
+            if d.magnitude[c] == 0.0 {
+                continue;
+            }
+            let onset = d.onset[c];
+            // The window runs to the next strictly later onset among the active channels.
+            let mut end = f64::INFINITY;
+            for j in 0..6 {
+                if d.magnitude[j] != 0.0 && d.onset[j] > onset && d.onset[j] < end {
+                    end = d.onset[j];
+                }
+            }
+            *window = Window {
+                active: true,
+                onset,
+                end,
+                ..Window::default()
+            };
+        }
+        Self {
+            cfg,
+            params: flight.params,
+            h,
+            final_start: flight.steps() as f64 * h - cfg.final_window,
+            all_pos: ErrorStats::default(),
+            all_att: ErrorStats::default(),
+            after_pos: ErrorStats::default(),
+            after_att: ErrorStats::default(),
+            final_pos: ErrorStats::default(),
+            final_att: ErrorStats::default(),
+            last_pos_norm: f64::NAN,
+            last_att_norm: f64::NAN,
+            windows,
+            effort: [0.0; 4],
+            chatter: [0.0; 4],
+            previous_u: None,
+            rotor_w_max: f64::NAN,
+            negative: 0,
+            over: 0,
+            infeasible: 0,
+        }
+    }
+
+    /// The metrics of the samples seen so far.
+    pub fn finish(&self) -> FlightMetrics {
+        let h = if self.all_pos.n >= 2 { self.h } else { 0.0 };
+        let scale = |v: [f64; 3]| [v[0] * h, v[1] * h, v[2] * h];
+        let n = self.all_pos.n.max(1) as f64;
+        let mut recovery = [f64::NAN; 6];
+        for (c, w) in self.windows.iter().enumerate() {
+            if !w.active || w.samples == 0 {
+                continue;
+            }
+            recovery[c] = match w.last_outside {
+                None => 0.0,
+                Some(_) if w.last_sample_outside => f64::INFINITY,
+                Some(k) => (k + 1) as f64 * self.h - w.onset,
+            };
+        }
+        FlightMetrics {
+            pos: (&self.all_pos).into(),
+            att: (&self.all_att).into(),
+            pos_after_transient: (&self.after_pos).into(),
+            att_after_transient: (&self.after_att).into(),
+            pos_iae: scale(self.all_pos.abs),
+            pos_ise: scale(self.all_pos.sq),
+            att_iae: scale(self.all_att.abs),
+            att_ise: scale(self.all_att.sq),
+            steady_state_pos: self.final_pos.rms(),
+            steady_state_pos_total: self.final_pos.rms_total(),
+            steady_state_att: self.final_att.rms(),
+            steady_state_att_total: self.final_att.rms_total(),
+            final_pos_error: self.last_pos_norm,
+            final_att_error: self.last_att_norm,
+            recovery,
+            control_effort: [
+                self.effort[0] * h,
+                self.effort[1] * h,
+                self.effort[2] * h,
+                self.effort[3] * h,
+            ],
+            chattering: self.chatter,
+            rotor_speed_max: sqrt(self.rotor_w_max),
+            rotor_infeasible_share: self.infeasible as f64 / n,
+            rotor_negative_share: self.negative as f64 / n,
+            rotor_over_limit_share: self.over as f64 / n,
+        }
+    }
+}
+
+impl Recorder for MetricsRecorder {
+    fn record(&mut self, s: &Sample<'_>) {
+        let r = &s.reference;
+        let x = s.state;
+        let ep = [r[0] - x[0], r[1] - x[1], r[2] - x[2]];
+        let ea = [r[3] - x[3], r[4] - x[4], r[5] - x[5]];
+        self.all_pos.add(&ep);
+        self.all_att.add(&ea);
+        if s.t >= self.cfg.transient {
+            self.after_pos.add(&ep);
+            self.after_att.add(&ea);
+        }
+        if s.t >= self.final_start {
+            self.final_pos.add(&ep);
+            self.final_att.add(&ea);
+        }
+        let pos_norm = sqrt(ep[0] * ep[0] + ep[1] * ep[1] + ep[2] * ep[2]);
+        self.last_pos_norm = pos_norm;
+        self.last_att_norm = sqrt(ea[0] * ea[0] + ea[1] * ea[1] + ea[2] * ea[2]);
+        // A non-finite error counts as outside.
+        let outside = pos_norm.is_nan() || pos_norm > self.cfg.recovery_band;
+        for w in self.windows.iter_mut() {
+            if w.active && s.t >= w.onset && s.t < w.end {
+                w.samples += 1;
+                w.last_sample_outside = outside;
+                if outside {
+                    w.last_outside = Some(s.k);
+                }
+            }
+        }
+        let u = s.control;
+        for (c, &v) in u.iter().enumerate() {
+            self.effort[c] += v * v;
+        }
+        if let Some(prev) = self.previous_u {
+            for c in 0..4 {
+                self.chatter[c] += (u[c] - prev[c]).abs();
+            }
+        }
+        self.previous_u = Some(u);
+        let w = unmix(&u, &self.params);
+        let limit = self.params.omega_max * self.params.omega_max;
+        let negative = w.iter().any(|&v| v < 0.0);
+        let over = w.iter().any(|&v| v > limit);
+        self.negative += negative as u64;
+        self.over += over as u64;
+        self.infeasible += (negative || over) as u64;
+        for &v in w.iter() {
+            if v >= 0.0 && (self.rotor_w_max.is_nan() || v > self.rotor_w_max) {
+                self.rotor_w_max = v;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::closed_loop::fly;
+    use crate::controller::{AnyController, ControllerKind, Gains};
+    use crate::disturbance::Disturbances;
+    use crate::trajectory::{AnyTrajectory, Harmonic};
+    use crate::State;
+
+    fn hover_flight(duration: f64) -> Flight {
+        let mut s0 = State::zeros();
+        s0[2] = 1.0;
+        Flight {
+            params: QuadParams::default(),
+            trajectory: AnyTrajectory::Harmonic(Harmonic {
+                omega: 0.0,
+                x: Default::default(),
+                y: Default::default(),
+                z: crate::trajectory::Axis::new(1.0, 0.0, 0.0, 0.0),
+                psi: Default::default(),
+            }),
+            initial_state: s0,
+            disturbances: Disturbances::default(),
+            uncertainty: false,
+            rate_hz: 100.0,
+            substeps: 1,
+            duration,
+        }
+    }
+
+    #[test]
+    fn hover_has_zero_error_and_hover_rotor_speeds() {
+        let flight = hover_flight(2.0);
+        let mut c = AnyController::new(
+            ControllerKind::PdIntSmc,
+            &flight.params,
+            &Gains::default(),
+            100.0,
+        )
+        .unwrap();
+        let mut m = MetricsRecorder::new(&flight, MetricsConfig::default());
+        fly(&flight, &mut c, &mut m);
+        let r = m.finish();
+        assert!(r.pos.max_total < 1e-12 && r.att.max_total < 1e-12);
+        let p = flight.params;
+        let hover = sqrt(p.m * p.g / (4.0 * p.b));
+        assert!((r.rotor_speed_max - hover).abs() < 1e-6);
+        assert_eq!(r.rotor_infeasible_share, 0.0);
+        // Effort of a constant thrust m g over 201 samples of 10 ms.
+        assert!((r.control_effort[0] - (p.m * p.g).powi(2) * 201.0 * 0.01).abs() < 1e-9);
+        assert!(r.chattering[0] < 1e-12);
+        assert!(r.recovery.iter().all(|v| v.is_nan()));
+    }
+
+    #[test]
+    fn a_step_is_recovered_or_never() {
+        let mut flight = hover_flight(10.0);
+        flight.disturbances.magnitude[0] = 5.0;
+        flight.disturbances.onset[0] = 2.0;
+        for (kind, recovered) in [
+            (ControllerKind::RbfnnIntSmc, true),
+            (ControllerKind::PdIntSmc, false),
+        ] {
+            let mut c = AnyController::new(kind, &flight.params, &Gains::default(), 100.0).unwrap();
+            let cfg = MetricsConfig {
+                recovery_band: 0.02,
+                ..MetricsConfig::default()
+            };
+            let mut m = MetricsRecorder::new(&flight, cfg);
+            fly(&flight, &mut c, &mut m);
+            let rec = m.finish().recovery[0];
+            assert_eq!(rec.is_finite(), recovered, "{kind:?}: {rec}");
+            if recovered {
+                assert!(rec > 0.0 && rec < 8.0);
+            }
+        }
+    }
+}

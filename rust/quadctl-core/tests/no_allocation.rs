@@ -1,0 +1,103 @@
+//! The control step and the closed loop never touch the heap: a counting global allocator
+//! sees zero allocations during 10,000 controller updates and during a whole flight.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use quadctl_core::closed_loop::{fly, Discard};
+use quadctl_core::disturbance::{Disturbances, NoiseConfig};
+use quadctl_core::trajectory::{Harmonic, Waypoints};
+use quadctl_core::{
+    AnyController, AnyTrajectory, Controller, ControllerKind, Flight, Gains, QuadParams, State,
+    Trajectory,
+};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    f();
+    ALLOCATIONS.load(Ordering::SeqCst) - before
+}
+
+fn paper_flight(trajectory: AnyTrajectory, noise: bool) -> Flight {
+    let mut s0 = State::zeros();
+    s0.as_mut_slice()[..6].copy_from_slice(&[0.45, 0.05, 0.45, 0.1, 0.1, 0.1]);
+    let mut disturbances = Disturbances::paper_steps();
+    if noise {
+        disturbances.noise = Some(NoiseConfig {
+            sd: [1.0; 6],
+            seed: 3,
+        });
+    }
+    Flight {
+        params: QuadParams::default(),
+        trajectory,
+        initial_state: s0,
+        disturbances,
+        uncertainty: true,
+        rate_hz: 1000.0,
+        substeps: 2,
+        duration: 12.0,
+    }
+}
+
+// One test function so that no other test thread allocates while the counter is read.
+#[test]
+fn control_updates_and_flights_do_not_allocate() {
+    let params = QuadParams::default();
+    let traj = Harmonic::paper_4_1();
+    let mut controllers: Vec<AnyController> = ControllerKind::ALL
+        .iter()
+        .map(|&k| AnyController::new(k, &params, &Gains::default(), 1000.0).unwrap())
+        .collect();
+    let mut state = State::zeros();
+    state[2] = 1.0;
+    for c in controllers.iter_mut() {
+        let mut sum = 0.0;
+        let n = allocations_during(|| {
+            for k in 0..10_000 {
+                let t = k as f64 * 1e-3;
+                state[0] = 0.4 * (t * 0.3).sin();
+                let u = c.update(t, &state, &traj.sample(t));
+                sum += u[0];
+            }
+        });
+        assert!(sum.is_finite());
+        assert_eq!(n, 0, "{} heap allocations in 10,000 updates", n);
+    }
+
+    let waypoints =
+        Waypoints::new(&[[0.45, 0.05, 0.45, 0.0], [0.0, 0.0, 1.0, 0.0]], &[5.0]).unwrap();
+    for (traj, noise) in [
+        (AnyTrajectory::Harmonic(Harmonic::paper_4_1()), false),
+        (AnyTrajectory::Waypoints(waypoints), true),
+    ] {
+        let flight = paper_flight(traj, noise).validate().unwrap();
+        for c in controllers.iter_mut() {
+            let mut outcome = None;
+            let n = allocations_during(|| outcome = Some(fly(&flight, c, &mut Discard)));
+            assert_eq!(outcome.unwrap().samples, 12_001);
+            assert_eq!(n, 0, "{n} heap allocations in a 12 s flight");
+        }
+    }
+}
