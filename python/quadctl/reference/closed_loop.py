@@ -1,0 +1,179 @@
+"""The closed loop: controller at a fixed rate, zero-order hold, RK4 plant, flight envelope.
+
+docs/algorithm.md sections 5 (time grid), 6 (loop), 7 (disturbances and noise) and 8 (envelope)::
+
+    s = s0; controller.reset()
+    for k in 0 .. N:
+        t = k * h
+        r = trajectory(t)
+        u = controller.update(t, s, r)      # uses and advances the controller's states
+        record(t, s, reference_used, u, diagnostics)
+        if k == N: break
+        D_xi, D_eta = disturbances(k, t)   # steps + noise, held over the period
+        s = rk4(s, t, u, D_xi, D_eta, substeps)
+        if not envelope_ok(s): status = diverged at t + h; stop (the offending state is not recorded)
+
+``h = 1 / rate_hz``, ``N = round(duration * rate_hz)``, ``t_k = k * h`` (a product, never a sum).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from ..params import QuadParams
+from ..scenario import Scenario
+from .controllers import make_controller
+from .dynamics import state_derivative
+from .integrator import rk4_period
+from .noise import noise_block
+from .trajectory import make_sampler
+
+__all__ = ["ENVELOPE", "envelope_violation", "disturbance_steps", "held_plant", "simulate"]
+
+ENVELOPE: tuple[tuple[str, float, str], ...] = (
+    ("x", 1000.0, "m"),
+    ("y", 1000.0, "m"),
+    ("z", 1000.0, "m"),
+    ("phi", 1.5, "rad"),
+    ("theta", 1.5, "rad"),
+    ("psi", 100.0, "rad"),
+    ("xd", 100.0, "m/s"),
+    ("yd", 100.0, "m/s"),
+    ("zd", 100.0, "m/s"),
+    ("phid", 500.0, "rad/s"),
+    ("thetad", 500.0, "rad/s"),
+    ("psid", 500.0, "rad/s"),
+)
+"""Flight envelope of algorithm.md section 8: ``(state name, bound on |value|, unit)`` in state order."""
+
+
+def envelope_violation(state: np.ndarray) -> str:
+    """Empty if ``state`` is finite and inside the envelope, else a description of the first violation.
+
+    Components are checked in state order; a non-finite component is reported before any bound.
+    """
+    values = state.tolist()
+    for (name, _, _), value in zip(ENVELOPE, values, strict=True):
+        if not math.isfinite(value):
+            return f"{name} is not finite ({value!r})"
+    for (name, bound, unit), value in zip(ENVELOPE, values, strict=True):
+        if abs(value) > bound:
+            return f"|{name}| = {abs(value):.6g} {unit} exceeds {bound:g} {unit}"
+    return ""
+
+
+def disturbance_steps(scenario: Scenario, t: float) -> list[float]:
+    """The six step disturbances at ``t``: ``magnitude[c]`` if ``t >= onset[c]``, else 0 (algorithm.md 7)."""
+    dist = scenario.disturbances
+    return [m if t >= onset else 0.0 for m, onset in zip(dist.magnitude, dist.onset, strict=True)]
+
+
+def held_plant(
+    params: QuadParams, control: np.ndarray, force: list[float], torque: list[float], with_uncertainty: bool
+) -> Callable[[float, np.ndarray], np.ndarray]:
+    """The plant's right-hand side ``f(t, s)`` over one period, with the control ``u_k`` and the
+    disturbance force and torque held (zero-order hold, algorithm.md section 5)."""
+    thrust, tau = float(control[0]), control[1:4].tolist()
+
+    def rhs(t: float, s: np.ndarray) -> np.ndarray:
+        return state_derivative(t, s, thrust, tau, params, force, torque, with_uncertainty)
+
+    return rhs
+
+
+def simulate(scenario: Scenario, controller_name: str) -> dict:
+    """Fly ``scenario`` with the named controller; returns the recorded arrays and the outcome.
+
+    Keys: ``t (n,)``, ``state (n, 12)``, ``reference (n, 12)`` (layout ``[xi_r, eta_r, xi_r_d,
+    eta_r_d]`` with the filtered attitude references), ``control (n, 4)``, ``f_hat (n, 3)``,
+    ``w_norm (n,)``, ``attitude_command (n, 2)`` (unfiltered ``phi_c, theta_c``), ``eta_r_dd (n, 3)``,
+    ``flags (n,)`` uint8, ``noise (n, 6)`` (N, N m, scaled by ``sd``: the noise applied over the
+    period that follows each sample; zero in the last row of a completed flight and when there is
+    no noise), ``status`` (``"completed"`` or ``"diverged"``), ``t_end`` (time of the last recorded
+    sample) and ``message`` (empty when completed).
+    """
+    controller = make_controller(controller_name, scenario.params, scenario.gains, scenario.rate_hz)
+    params = scenario.params
+    with_uncertainty = scenario.uncertainty
+    h = scenario.period
+    n_periods = scenario.steps
+    substeps = scenario.substeps
+    reference_at = make_sampler(scenario.trajectory)
+
+    # Noise of every integrated period k < N, scaled by its standard deviation (section 7).
+    noise = np.zeros((n_periods + 1, 6))
+    if scenario.noise is not None:
+        noise[:n_periods] = noise_block(scenario.noise.seed, n_periods) * np.array(scenario.noise.sd)
+    noise_rows = noise.tolist()
+    has_noise = scenario.noise is not None
+
+    n_max = n_periods + 1
+    t_rec = np.zeros(n_max)
+    state_rec = np.zeros((n_max, 12))
+    reference_rec = np.zeros((n_max, 12))
+    control_rec = np.zeros((n_max, 4))
+    f_hat_rec = np.zeros((n_max, 3))
+    w_norm_rec = np.zeros(n_max)
+    command_rec = np.zeros((n_max, 2))
+    eta_r_dd_rec = np.zeros((n_max, 3))
+    flags_rec = np.zeros(n_max, dtype=np.uint8)
+
+    status, message = "completed", ""
+    n_rec = 0
+    s = np.array(scenario.initial_state, dtype=float)
+    controller.reset()
+    for k in range(n_periods + 1):
+        t = k * h
+        r = reference_at(t)
+        u = controller.update(t, s, r)
+        if not np.all(np.isfinite(u)):
+            status = "diverged"
+            message = f"non-finite control output at t = {t:.6g} s (sample not recorded)"
+            break
+
+        t_rec[k] = t
+        state_rec[k] = s
+        reference_rec[k, 0:3] = r[0:3]
+        reference_rec[k, 3:6] = controller.eta_r
+        reference_rec[k, 6:9] = r[3:6]
+        reference_rec[k, 9:12] = controller.eta_r_d
+        control_rec[k] = u
+        f_hat_rec[k] = controller.f_hat
+        w_norm_rec[k] = controller.w_norm
+        command_rec[k] = (controller.phi_c, controller.theta_c)
+        eta_r_dd_rec[k] = controller.eta_r_dd
+        flags_rec[k] = controller.flags
+        n_rec = k + 1
+        if k == n_periods:
+            break
+
+        # Disturbances held over [t_k, t_k+1): steps + noise (section 7).
+        steps = disturbance_steps(scenario, t)
+        if has_noise:
+            steps = [steps[c] + noise_rows[k][c] for c in range(6)]
+        rhs = held_plant(params, u, steps[0:3], steps[3:6], with_uncertainty)
+        s = rk4_period(rhs, t, s, h, substeps)
+        violation = envelope_violation(s)
+        if violation:
+            status = "diverged"
+            message = f"left the flight envelope at t = {t + h:.6g} s: {violation}"
+            break
+
+    return {
+        "t": t_rec[:n_rec].copy(),
+        "state": state_rec[:n_rec].copy(),
+        "reference": reference_rec[:n_rec].copy(),
+        "control": control_rec[:n_rec].copy(),
+        "f_hat": f_hat_rec[:n_rec].copy(),
+        "w_norm": w_norm_rec[:n_rec].copy(),
+        "attitude_command": command_rec[:n_rec].copy(),
+        "eta_r_dd": eta_r_dd_rec[:n_rec].copy(),
+        "flags": flags_rec[:n_rec].copy(),
+        "noise": noise[:n_rec].copy(),
+        "status": status,
+        "t_end": float(t_rec[n_rec - 1]) if n_rec > 0 else 0.0,
+        "message": message,
+    }
