@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from quadctl.errors import ParameterError
 from quadctl.metrics import (
     METRIC_KEYS,

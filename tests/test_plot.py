@@ -8,6 +8,7 @@ import matplotlib
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
+
 from quadctl import plot
 from quadctl.errors import ParameterError
 from quadctl.result import SimResult

@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import pytest
+
 from quadctl.errors import ParameterError, ScenarioError
 from quadctl.params import Gains, QuadParams
 from quadctl.scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints

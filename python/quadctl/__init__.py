@@ -22,6 +22,7 @@ from .scenario_files import builtin_scenario as scenario
 from .scenario_files import builtin_scenarios as scenarios
 from .scenario_files import load_scenario
 from .simulate import BACKENDS, CONTROLLERS, simulate
+from .trajectories import sample_reference
 
 __all__ = [
     "__version__",
@@ -43,6 +44,7 @@ __all__ = [
     "Waypoints",
     "dynamics",
     "load_scenario",
+    "sample_reference",
     "scenario",
     "scenarios",
     "simulate",

@@ -104,7 +104,7 @@ class Waypoints:
         object.__setattr__(self, "durations", durs)
 
 
-Trajectory = Union[Harmonic, Waypoints]
+Trajectory = Union[Harmonic, Waypoints]  # noqa: UP007 - a runtime alias must work on Python 3.10 too
 
 
 @dataclass(frozen=True)
@@ -118,7 +118,7 @@ class Disturbances:
     def __post_init__(self) -> None:
         object.__setattr__(self, "magnitude", _vector("Disturbances", "magnitude", self.magnitude, 6))
         onset = _vector("Disturbances", "onset", self.onset, 6)
-        for c, t in zip(CHANNELS, onset):
+        for c, t in zip(CHANNELS, onset, strict=True):
             if t < 0:
                 raise ParameterError(f"Disturbances.onset[{c}] must be >= 0 s, got {t!r}")
         object.__setattr__(self, "onset", onset)
@@ -138,7 +138,7 @@ class Noise:
 
     def __post_init__(self) -> None:
         sd = _vector("Noise", "sd", self.sd, 6)
-        for c, v in zip(CHANNELS, sd):
+        for c, v in zip(CHANNELS, sd, strict=True):
             if v < 0:
                 raise ParameterError(f"Noise.sd[{c}] must be >= 0, got {v!r}")
         object.__setattr__(self, "sd", sd)
@@ -199,8 +199,9 @@ class Scenario:
             )
         if self.steps < 1:
             raise ParameterError("Scenario.duration * rate_hz must give at least one control period")
-        for c, t in zip(CHANNELS, self.disturbances.onset):
-            if self.disturbances.magnitude[CHANNELS.index(c)] != 0.0 and t > self.duration:
+        d = self.disturbances
+        for c, m, t in zip(CHANNELS, d.magnitude, d.onset, strict=True):
+            if m != 0.0 and t > self.duration:
                 raise ParameterError(
                     f"Scenario.disturbances.onset[{c}] = {t} s is beyond the duration ({self.duration} s)"
                 )
@@ -227,4 +228,3 @@ class Scenario:
             if isinstance(changes.get(key), dict):
                 changes[key] = dataclasses.replace(getattr(self, key), **changes[key])  # type: ignore[arg-type]
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
-

@@ -28,10 +28,13 @@ def check_controller(controller: object) -> str:
     return str(controller)
 
 
-def record_every(record: object) -> int:
-    """Decimation factor of a ``record=`` argument: ``"full"`` is 1, an integer ``k >= 1`` keeps every k-th sample."""
+def record_every(record: object) -> int | None:
+    """Decimation of a ``record=`` argument: ``"full"`` is 1, an integer ``k >= 1`` keeps every
+    k-th sample, ``"metrics"`` (``None``) keeps no samples at all, only the metrics."""
     if record == "full":
         return 1
+    if record == "metrics":
+        return None
     if isinstance(record, (int, np.integer)) and not isinstance(record, bool) and record >= 1:
         return int(record)
     raise ParameterError(f"record must be 'full', 'metrics' or an integer >= 1, got {record!r}")
@@ -47,8 +50,9 @@ def simulate(
 
     ``backend="rust"`` runs the compiled core (the GIL is released meanwhile);
     ``backend="reference"`` runs the pure-Python implementation (slow; the oracle).
-    ``record="full"`` keeps every sample, an integer ``k`` every k-th one. Metrics are always
-    computed over the full-rate flight.
+    ``record="full"`` keeps every sample, an integer ``k`` every k-th one, ``"metrics"`` none
+    (the arrays are then empty). Metrics are always computed over the full-rate flight: by the
+    core while it flies (Rust), or by :func:`quadctl.metrics.compute_metrics` (reference).
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError(f"scenario must be a quadctl.Scenario, got {type(scenario).__name__}")
@@ -58,20 +62,28 @@ def simulate(
     every = record_every(record)
     if backend == "rust":
         raw = _core.simulate(flight_config(scenario), gains_config(scenario.gains), controller, every)
-        return _to_result(scenario, controller, backend, raw, full=raw if every == 1 else None)
+        return result_from_core(scenario, controller, raw)
+    from .metrics import compute_metrics
     from .reference import simulate as reference_simulate
 
     raw = reference_simulate(scenario, controller)
-    result = _to_result(scenario, controller, backend, raw, full=raw)
-    if every > 1:
-        result = _decimate(result, every)
-    return result
+    raw["metrics"] = compute_metrics(
+        raw["t"], raw["state"], raw["reference"], raw["control"], scenario.params, _onsets(scenario)
+    )
+    if every != 1:
+        raw = _decimate(raw, every)
+    return _to_result(scenario, controller, backend, raw)
 
 
-def _to_result(scenario: Scenario, controller: str, backend: str, raw: dict[str, Any], full: Any) -> SimResult:
-    from .metrics import compute_metrics
+def result_from_core(scenario: Scenario, controller: str, raw: dict[str, Any]) -> SimResult:
+    """A :class:`SimResult` from the dictionary ``_core.simulate`` returns (arrays may be absent)."""
+    if "t" not in raw:
+        raw = dict(raw, **_empty_arrays())
+    return _to_result(scenario, controller, "rust", raw)
 
-    result = SimResult(
+
+def _to_result(scenario: Scenario, controller: str, backend: str, raw: dict[str, Any]) -> SimResult:
+    return SimResult(
         scenario=scenario,
         controller=controller,
         backend=backend,
@@ -83,26 +95,30 @@ def _to_result(scenario: Scenario, controller: str, backend: str, raw: dict[str,
         status=raw["status"],
         t_end=float(raw["t_end"]),
         message=raw["message"],
+        metrics=raw.get("metrics", {}),
     )
-    if full is not None:
-        result.metrics = compute_metrics(
-            full["t"], full["state"], full["reference"], full["control"], scenario.params, _onsets(scenario)
-        )
-    return result
+
+
+_WIDTHS = {"t": 0, "state": 12, "reference": 12, "control": 4, "f_hat": 3, "w_norm": 0}
+_WIDTHS.update({"attitude_command": 2, "eta_r_dd": 3, "flags": 0, "noise": 6})
+
+
+def _empty_arrays() -> dict[str, np.ndarray]:
+    out = {}
+    for key, width in _WIDTHS.items():
+        dtype = np.uint8 if key == "flags" else np.float64
+        out[key] = np.zeros((0, width) if width else (0,), dtype=dtype)
+    return out
 
 
 def _onsets(scenario: Scenario) -> list[tuple[str, float]]:
     from .scenario import CHANNELS
 
     d = scenario.disturbances
-    return [(c, t) for c, m, t in zip(CHANNELS, d.magnitude, d.onset) if m != 0.0]
+    return [(c, t) for c, m, t in zip(CHANNELS, d.magnitude, d.onset, strict=True) if m != 0.0]
 
 
-def _decimate(result: SimResult, every: int) -> SimResult:
-    keep = slice(None, None, every)
-    result.t = result.t[keep]
-    result.state = result.state[keep]
-    result.reference = result.reference[keep]
-    result.control = result.control[keep]
-    result.diagnostics = {k: v[keep] for k, v in result.diagnostics.items()}
-    return result
+def _decimate(raw: dict[str, Any], every: int | None) -> dict[str, Any]:
+    if every is None:
+        return dict(raw, **_empty_arrays())
+    return {k: (v[::every] if k in _WIDTHS else v) for k, v in raw.items()}

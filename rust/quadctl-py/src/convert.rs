@@ -20,21 +20,28 @@ where
     let item = d
         .get_item(key)?
         .ok_or_else(|| parameter_error(format!("{ctx}.{key} is missing")))?;
-    item.extract::<T>()
-        .map_err(|_| parameter_error(format!("{ctx}.{key} has the wrong type ({})", type_name(&item))))
+    item.extract::<T>().map_err(|_| {
+        parameter_error(format!(
+            "{ctx}.{key} has the wrong type ({})",
+            type_name(&item)
+        ))
+    })
 }
 
 fn type_name(obj: &Bound<'_, PyAny>) -> String {
-    obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into())
+    obj.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
 }
 
 /// A fixed-length vector from any sequence of numbers, or a `ParameterError` naming `field`.
 pub fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; N]> {
     if let Ok(arr) = obj.extract::<PyReadonlyArray1<'_, f64>>() {
         if let Ok(slice) = arr.as_slice() {
-            return slice
-                .try_into()
-                .map_err(|_| parameter_error(format!("{field} must have {N} values, got {}", arr.len())));
+            return slice.try_into().map_err(|_| {
+                parameter_error(format!("{field} must have {N} values, got {}", arr.len()))
+            });
         }
     }
     let v: Vec<f64> = obj
@@ -158,7 +165,9 @@ pub fn flight(d: &Bound<'_, PyDict>) -> PyResult<Flight> {
     let s0: [f64; 12] = get_fixed::<12>(d, c, "initial_state")?;
     let substeps: i64 = get(d, c, "substeps")?;
     if !(1..=1000).contains(&substeps) {
-        return Err(parameter_error(format!("flight.substeps must be in [1, 1000], got {substeps}")));
+        return Err(parameter_error(format!(
+            "flight.substeps must be in [1, 1000], got {substeps}"
+        )));
     }
     Flight {
         params: params(&sub("params")?)?,

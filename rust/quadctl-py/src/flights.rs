@@ -1,13 +1,16 @@
-//! Whole flights from Python: configuration in, numpy arrays out, the GIL released while the
-//! core flies.
+//! Whole flights from Python, one or many: configuration in, numpy arrays and metrics out,
+//! the GIL released while the core flies. Many flights run on a rayon pool; each flight is
+//! independent, so results are bit-identical whatever the number of threads.
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
-use quadctl_core::closed_loop::{fly, Outcome, Status, Violation};
+use pyo3::types::{PyDict, PyList, PyTuple};
+use quadctl_core::closed_loop::{fly, Discard, Outcome, Status, Violation};
 use quadctl_core::controller::{AnyController, ControllerKind};
+use quadctl_core::metrics::{ErrorSummary, FlightMetrics, MetricsConfig, MetricsRecorder};
 use quadctl_core::recording::TrajectoryRecorder;
 use quadctl_core::{Flight, Gains};
+use rayon::prelude::*;
 
 use crate::convert;
 use crate::errors::{core_error, guarded, internal_error, parameter_error};
@@ -15,39 +18,106 @@ use crate::errors::{core_error, guarded, internal_error, parameter_error};
 const STATE_NAMES: [&str; 13] = [
     "x", "y", "z", "phi", "theta", "psi", "xd", "yd", "zd", "phid", "thetad", "psid", "control",
 ];
+const CHANNELS: [&str; 6] = ["x", "y", "z", "phi", "theta", "psi"];
+
+/// A number for a message: plain for ordinary magnitudes, scientific for huge ones.
+fn number(v: f64) -> String {
+    if v.abs() < 1e6 {
+        format!("{}", (v * 1e6).round() / 1e6)
+    } else {
+        format!("{v:.6e}")
+    }
+}
 
 /// Why a flight stopped early, in words.
 pub fn describe(out: &Outcome) -> String {
+    let at = number(out.t_violation);
     match (out.status, out.violation) {
         (Status::Completed, _) => String::new(),
         (Status::Diverged, Some(Violation { index: 12, .. })) => {
-            format!("the control output became non-finite at t = {} s", out.t_violation)
+            format!("the control output became non-finite at t = {at} s")
         }
-        (Status::Diverged, Some(v)) if v.bound.is_nan() => format!(
-            "state {} became non-finite at t = {} s",
-            STATE_NAMES[v.index], out.t_violation
-        ),
+        (Status::Diverged, Some(v)) if v.bound.is_nan() => {
+            format!(
+                "state {} became non-finite at t = {at} s",
+                STATE_NAMES[v.index]
+            )
+        }
         (Status::Diverged, Some(v)) => format!(
-            "state {} = {:.6} left the flight envelope |{}| <= {} at t = {} s",
-            STATE_NAMES[v.index], v.value, STATE_NAMES[v.index], v.bound, out.t_violation
+            "state {} = {} left the flight envelope |{}| <= {} at t = {at} s",
+            STATE_NAMES[v.index],
+            number(v.value),
+            STATE_NAMES[v.index],
+            v.bound
         ),
         (Status::Diverged, None) => "diverged".to_string(),
     }
 }
 
-/// One flight of the core, recorded every `record_every`-th sample.
-pub fn run_recorded(
-    flight: &Flight,
+/// One flight to run: the checked configuration.
+pub struct Job {
+    flight: Flight,
     kind: ControllerKind,
-    gains: &Gains,
-    record_every: u64,
-) -> Result<(Outcome, TrajectoryRecorder), String> {
-    guarded("simulate", || {
-        let mut c = AnyController::new(kind, &flight.params, gains, flight.rate_hz).map_err(|e| e.to_string())?;
-        let mut rec = TrajectoryRecorder::new(flight.steps(), record_every);
-        let out = fly(flight, &mut c, &mut rec);
-        Ok((out, rec))
-    })?
+    gains: Gains,
+}
+
+/// What a flight returns: its outcome, its metrics and, unless metrics only, its samples.
+pub struct FlightOutput {
+    outcome: Outcome,
+    metrics: FlightMetrics,
+    recording: Option<TrajectoryRecorder>,
+}
+
+impl Job {
+    fn parse(
+        flight: &Bound<'_, PyDict>,
+        gains: &Bound<'_, PyDict>,
+        controller: &str,
+    ) -> PyResult<Self> {
+        let kind = ControllerKind::from_name(controller)
+            .map_err(|_| crate::unknown_controller(controller))?;
+        let flight = convert::flight(flight)?;
+        let gains = convert::gains(gains)?;
+        AnyController::new(kind, &flight.params, &gains, flight.rate_hz).map_err(core_error)?;
+        Ok(Self {
+            flight,
+            kind,
+            gains,
+        })
+    }
+
+    /// Fly it, keeping every `every`-th sample (`None`: metrics only).
+    fn run(&self, every: Option<u64>, cfg: MetricsConfig) -> Result<FlightOutput, String> {
+        guarded("simulate", || {
+            let mut c = AnyController::new(
+                self.kind,
+                &self.flight.params,
+                &self.gains,
+                self.flight.rate_hz,
+            )
+            .map_err(|e| e.to_string())?;
+            let mut metrics = MetricsRecorder::new(&self.flight, cfg);
+            let (outcome, recording) = match every {
+                Some(k) => {
+                    let mut rec = (TrajectoryRecorder::new(self.flight.steps(), k), metrics);
+                    let out = fly(&self.flight, &mut c, &mut rec);
+                    metrics = rec.1;
+                    (out, Some(rec.0))
+                }
+                None => {
+                    let mut rec = (Discard, metrics);
+                    let out = fly(&self.flight, &mut c, &mut rec);
+                    metrics = rec.1;
+                    (out, None)
+                }
+            };
+            Ok(FlightOutput {
+                outcome,
+                metrics: metrics.finish(),
+                recording,
+            })
+        })?
+    }
 }
 
 fn array2<'py>(py: Python<'py>, v: Vec<f64>, cols: usize) -> PyResult<Bound<'py, PyAny>> {
@@ -55,51 +125,212 @@ fn array2<'py>(py: Python<'py>, v: Vec<f64>, cols: usize) -> PyResult<Bound<'py,
     Ok(PyArray1::from_vec(py, v).reshape([rows, cols])?.into_any())
 }
 
-/// The recorded arrays and the outcome as the dictionary `quadctl.simulate` expects.
-pub fn to_dict<'py>(py: Python<'py>, out: &Outcome, rec: TrajectoryRecorder) -> PyResult<Bound<'py, PyDict>> {
+fn put_summary(
+    d: &Bound<'_, PyDict>,
+    prefix: &str,
+    suffix: &str,
+    s: &ErrorSummary,
+) -> PyResult<()> {
+    d.set_item(format!("{prefix}_rms{suffix}"), s.rms.to_vec())?;
+    d.set_item(format!("{prefix}_rms{suffix}_total"), s.rms_total)?;
+    d.set_item(format!("{prefix}_max{suffix}"), s.max.to_vec())?;
+    d.set_item(format!("{prefix}_max{suffix}_total"), s.max_total)?;
+    Ok(())
+}
+
+/// The metrics with the keys and conventions of `quadctl.metrics.compute_metrics`.
+fn metrics_dict<'py>(
+    py: Python<'py>,
+    m: &FlightMetrics,
+    flight: &Flight,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("t", PyArray1::from_vec(py, rec.t))?;
-    d.set_item("state", array2(py, rec.state, 12)?)?;
-    d.set_item("reference", array2(py, rec.reference, 12)?)?;
-    d.set_item("control", array2(py, rec.control, 4)?)?;
-    d.set_item("f_hat", array2(py, rec.f_hat, 3)?)?;
-    d.set_item("w_norm", PyArray1::from_vec(py, rec.w_norm))?;
-    d.set_item("attitude_command", array2(py, rec.attitude_command, 2)?)?;
-    d.set_item("eta_r_dd", array2(py, rec.eta_r_dd, 3)?)?;
-    d.set_item("flags", PyArray1::from_vec(py, rec.flags))?;
-    d.set_item("noise", array2(py, rec.noise, 6)?)?;
-    d.set_item(
-        "status",
-        match out.status {
-            Status::Completed => "completed",
-            Status::Diverged => "diverged",
-        },
-    )?;
-    d.set_item("t_end", out.t_end)?;
-    d.set_item("message", describe(out))?;
+    put_summary(&d, "pos", "", &m.pos)?;
+    put_summary(&d, "att", "", &m.att)?;
+    put_summary(&d, "pos", "_after_transient", &m.pos_after_transient)?;
+    put_summary(&d, "att", "_after_transient", &m.att_after_transient)?;
+    d.set_item("pos_iae", m.pos_iae.to_vec())?;
+    d.set_item("pos_ise", m.pos_ise.to_vec())?;
+    d.set_item("att_iae", m.att_iae.to_vec())?;
+    d.set_item("att_ise", m.att_ise.to_vec())?;
+    d.set_item("steady_state_pos", m.steady_state_pos.to_vec())?;
+    d.set_item("steady_state_pos_total", m.steady_state_pos_total)?;
+    d.set_item("steady_state_att", m.steady_state_att.to_vec())?;
+    d.set_item("steady_state_att_total", m.steady_state_att_total)?;
+    d.set_item("final_pos_error", m.final_pos_error)?;
+    d.set_item("final_att_error", m.final_att_error)?;
+    // Onsets sorted by time, ties in channel order, as the numpy definition does.
+    let dist = &flight.disturbances;
+    let mut order: Vec<usize> = (0..6).filter(|&c| dist.magnitude[c] != 0.0).collect();
+    order.sort_by(|&a, &b| dist.onset[a].total_cmp(&dist.onset[b]).then(a.cmp(&b)));
+    let recovery = PyList::empty(py);
+    for c in order {
+        let item = PyDict::new(py);
+        item.set_item("channel", CHANNELS[c])?;
+        item.set_item("onset", dist.onset[c])?;
+        let r = m.recovery[c];
+        if r.is_infinite() {
+            item.set_item("recovery_time", py.None())?;
+        } else {
+            item.set_item("recovery_time", r)?;
+        }
+        recovery.append(item)?;
+    }
+    d.set_item("recovery", recovery)?;
+    d.set_item("control_effort", m.control_effort.to_vec())?;
+    d.set_item("chattering", m.chattering.to_vec())?;
+    d.set_item("rotor_speed_max", m.rotor_speed_max)?;
+    d.set_item("rotor_infeasible_share", m.rotor_infeasible_share)?;
+    d.set_item("rotor_negative_share", m.rotor_negative_share)?;
+    d.set_item("rotor_over_limit_share", m.rotor_over_limit_share)?;
     Ok(d)
 }
 
-/// Fly `flight` (a configuration dict) with controller `controller`, keeping every
-/// `record_every`-th sample. Returns a dict of arrays and the outcome.
+/// The flight as the dictionary `quadctl.simulate` expects.
+fn output_dict<'py>(
+    py: Python<'py>,
+    job: &Job,
+    result: Result<FlightOutput, String>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let out = match result {
+        Ok(out) => out,
+        Err(message) => {
+            d.set_item("status", "error")?;
+            d.set_item("t_end", f64::NAN)?;
+            d.set_item("message", message)?;
+            return Ok(d);
+        }
+    };
+    if let Some(rec) = out.recording {
+        d.set_item("t", PyArray1::from_vec(py, rec.t))?;
+        d.set_item("state", array2(py, rec.state, 12)?)?;
+        d.set_item("reference", array2(py, rec.reference, 12)?)?;
+        d.set_item("control", array2(py, rec.control, 4)?)?;
+        d.set_item("f_hat", array2(py, rec.f_hat, 3)?)?;
+        d.set_item("w_norm", PyArray1::from_vec(py, rec.w_norm))?;
+        d.set_item("attitude_command", array2(py, rec.attitude_command, 2)?)?;
+        d.set_item("eta_r_dd", array2(py, rec.eta_r_dd, 3)?)?;
+        d.set_item("flags", PyArray1::from_vec(py, rec.flags))?;
+        d.set_item("noise", array2(py, rec.noise, 6)?)?;
+    }
+    let status = match out.outcome.status {
+        Status::Completed => "completed",
+        Status::Diverged => "diverged",
+    };
+    d.set_item("status", status)?;
+    d.set_item("t_end", out.outcome.t_end)?;
+    d.set_item("samples", out.outcome.samples)?;
+    d.set_item("message", describe(&out.outcome))?;
+    d.set_item("metrics", metrics_dict(py, &out.metrics, &job.flight)?)?;
+    Ok(d)
+}
+
+fn metrics_config(cfg: Option<&Bound<'_, PyDict>>) -> PyResult<MetricsConfig> {
+    let Some(cfg) = cfg else {
+        return Ok(MetricsConfig::default());
+    };
+    let c = "metrics";
+    let cfg = MetricsConfig {
+        final_window: convert::get(cfg, c, "final_window")?,
+        recovery_band: convert::get(cfg, c, "recovery_band")?,
+        transient: convert::get(cfg, c, "transient")?,
+    };
+    if !(cfg.final_window >= 0.0 && cfg.recovery_band >= 0.0 && cfg.transient.is_finite()) {
+        return Err(parameter_error(
+            "metrics.final_window and metrics.recovery_band must be >= 0, metrics.transient finite",
+        ));
+    }
+    Ok(cfg)
+}
+
+fn every(record_every: Option<i64>) -> PyResult<Option<u64>> {
+    match record_every {
+        None => Ok(None),
+        Some(k) if k >= 1 => Ok(Some(k as u64)),
+        Some(k) => Err(parameter_error(format!(
+            "record_every must be >= 1 or None, got {k}"
+        ))),
+    }
+}
+
+/// Fly `flight` with `controller`, keeping every `record_every`-th sample (`None`: metrics
+/// only). Returns a dict of arrays, the outcome and the full-rate metrics.
 #[pyfunction]
-#[pyo3(signature = (flight, gains, controller, record_every=1))]
+#[pyo3(signature = (flight, gains, controller, record_every=Some(1), metrics=None))]
 pub fn simulate<'py>(
     py: Python<'py>,
     flight: &Bound<'py, PyDict>,
     gains: &Bound<'py, PyDict>,
     controller: &str,
-    record_every: i64,
+    record_every: Option<i64>,
+    metrics: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let kind = ControllerKind::from_name(controller).map_err(|_| crate::unknown_controller(controller))?;
-    if record_every < 1 {
-        return Err(parameter_error(format!("record_every must be >= 1, got {record_every}")));
+    let job = Job::parse(flight, gains, controller)?;
+    let every = every(record_every)?;
+    let cfg = metrics_config(metrics)?;
+    let result = py.detach(|| job.run(every, cfg));
+    if let Err(message) = &result {
+        return Err(internal_error(message.clone()));
     }
-    let f = convert::flight(flight)?;
-    let g = convert::gains(gains)?;
-    AnyController::new(kind, &f.params, &g, f.rate_hz).map_err(core_error)?;
-    let (out, rec) = py
-        .detach(|| run_recorded(&f, kind, &g, record_every as u64))
+    output_dict(py, &job, result)
+}
+
+/// Fly many `(flight, gains, controller)` jobs on `workers` threads with the GIL released.
+/// A flight that fails inside the core is reported in its own row (`status = "error"`).
+#[pyfunction]
+#[pyo3(signature = (jobs, record_every=None, workers=1, metrics=None))]
+pub fn simulate_batch<'py>(
+    py: Python<'py>,
+    jobs: &Bound<'py, PyList>,
+    record_every: Option<i64>,
+    workers: usize,
+    metrics: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyList>> {
+    if workers == 0 {
+        return Err(parameter_error("workers must be >= 1"));
+    }
+    let every = every(record_every)?;
+    let cfg = metrics_config(metrics)?;
+    let mut parsed = Vec::with_capacity(jobs.len());
+    for (i, item) in jobs.iter().enumerate() {
+        let tuple = item.cast_into::<PyTuple>().map_err(|_| {
+            parameter_error(format!(
+                "jobs[{i}] must be a (flight, gains, controller) tuple"
+            ))
+        })?;
+        if tuple.len() != 3 {
+            return Err(parameter_error(format!(
+                "jobs[{i}] must be a (flight, gains, controller) tuple"
+            )));
+        }
+        let flight = tuple
+            .get_item(0)?
+            .cast_into::<PyDict>()
+            .map_err(|_| parameter_error(format!("jobs[{i}].flight must be a dict")))?;
+        let gains = tuple
+            .get_item(1)?
+            .cast_into::<PyDict>()
+            .map_err(|_| parameter_error(format!("jobs[{i}].gains must be a dict")))?;
+        let controller: String = tuple.get_item(2)?.extract()?;
+        let job = Job::parse(&flight, &gains, &controller)
+            .map_err(|e| parameter_error(format!("jobs[{i}]: {}", e.value(py))))?;
+        parsed.push(job);
+    }
+    let results: Vec<Result<FlightOutput, String>> = py
+        .detach(|| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(workers)
+                .build()
+                .map_err(|e| e.to_string())?;
+            Ok::<_, String>(
+                pool.install(|| parsed.par_iter().map(|job| job.run(every, cfg)).collect()),
+            )
+        })
         .map_err(internal_error)?;
-    to_dict(py, &out, rec)
+    let out = PyList::empty(py);
+    for (job, result) in parsed.iter().zip(results) {
+        out.append(output_dict(py, job, result)?)?;
+    }
+    Ok(out)
 }

@@ -13,14 +13,19 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadctl_core::controller::{AnyController, Controller, ControllerKind};
 use quadctl_core::dynamics::{self, External};
-use quadctl_core::{mixer, noise, RefSample, State};
+use quadctl_core::{mixer, noise, RefSample, State, Trajectory};
 
 use crate::convert::{fixed, vec3};
 use crate::errors::{guarded, internal_error, parameter_error};
 
 /// The 3x3 matrix `m` as a numpy array.
-fn matrix3<'py>(py: Python<'py>, m: &nalgebra::Matrix3<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let rows: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|j| m[(i, j)]).collect()).collect();
+fn matrix3<'py>(
+    py: Python<'py>,
+    m: &nalgebra::Matrix3<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let rows: Vec<Vec<f64>> = (0..3)
+        .map(|i| (0..3).map(|j| m[(i, j)]).collect())
+        .collect();
     PyArray2::from_vec2(py, &rows).map_err(|e| internal_error(e.to_string()))
 }
 
@@ -79,21 +84,39 @@ fn state_derivative<'py>(
 
 /// Eq. (1): squared rotor speeds to `[T, tau1, tau2, tau3]`.
 #[pyfunction]
-fn mix<'py>(py: Python<'py>, omega_sq: &Bound<'py, PyAny>, params: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+fn mix<'py>(
+    py: Python<'py>,
+    omega_sq: &Bound<'py, PyAny>,
+    params: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let p = convert::params(params)?;
-    Ok(PyArray1::from_slice(py, &mixer::mix(&fixed::<4>(omega_sq, "omega_sq")?, &p)))
+    Ok(PyArray1::from_slice(
+        py,
+        &mixer::mix(&fixed::<4>(omega_sq, "omega_sq")?, &p),
+    ))
 }
 
 /// Inverse of eq. (1): `[T, tau1, tau2, tau3]` to squared rotor speeds.
 #[pyfunction]
-fn unmix<'py>(py: Python<'py>, control: &Bound<'py, PyAny>, params: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+fn unmix<'py>(
+    py: Python<'py>,
+    control: &Bound<'py, PyAny>,
+    params: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let p = convert::params(params)?;
-    Ok(PyArray1::from_slice(py, &mixer::unmix(&fixed::<4>(control, "control")?, &p)))
+    Ok(PyArray1::from_slice(
+        py,
+        &mixer::unmix(&fixed::<4>(control, "control")?, &p),
+    ))
 }
 
 /// Standard normals of control periods `0..periods` on the six channels, `(periods, 6)`.
 #[pyfunction]
-fn noise_block<'py>(py: Python<'py>, seed: u64, periods: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn noise_block<'py>(
+    py: Python<'py>,
+    seed: u64,
+    periods: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     if periods > 100_000_000 {
         return Err(parameter_error("periods must be at most 1e8"));
     }
@@ -103,6 +126,23 @@ fn noise_block<'py>(py: Python<'py>, seed: u64, periods: usize) -> PyResult<Boun
             .collect()
     });
     PyArray1::from_vec(py, v).reshape([periods, 6])
+}
+
+/// The reference of `trajectory` (a configuration dict) at each time in `t`, `(n, 12)`:
+/// `[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]` per row.
+#[pyfunction]
+fn sample_trajectory<'py>(
+    py: Python<'py>,
+    trajectory: &Bound<'py, PyDict>,
+    t: numpy::PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let tr = convert::trajectory(trajectory)?;
+    let times = t.as_array();
+    let mut out = Vec::with_capacity(12 * times.len());
+    for &ti in times.iter() {
+        out.extend_from_slice(&tr.sample(ti).to_array());
+    }
+    PyArray1::from_vec(py, out).reshape([times.len(), 12])
 }
 
 /// Seed of run `index` of a batch with base seed `base`.
@@ -122,15 +162,26 @@ struct PyController {
 #[pymethods]
 impl PyController {
     #[new]
-    fn new(name: &str, params: &Bound<'_, PyDict>, gains: &Bound<'_, PyDict>, rate_hz: f64) -> PyResult<Self> {
+    fn new(
+        name: &str,
+        params: &Bound<'_, PyDict>,
+        gains: &Bound<'_, PyDict>,
+        rate_hz: f64,
+    ) -> PyResult<Self> {
         let kind = ControllerKind::from_name(name).map_err(|_| unknown_controller(name))?;
         let p = convert::params(params)?;
         let g = convert::gains(gains)?;
         if !(rate_hz.is_finite() && rate_hz > 0.0) {
-            return Err(parameter_error(format!("rate_hz must be finite and > 0, got {rate_hz}")));
+            return Err(parameter_error(format!(
+                "rate_hz must be finite and > 0, got {rate_hz}"
+            )));
         }
         let inner = AnyController::new(kind, &p, &g, rate_hz).map_err(errors::core_error)?;
-        Ok(Self { inner, kind, rate_hz })
+        Ok(Self {
+            inner,
+            kind,
+            rate_hz,
+        })
     }
 
     /// One control period: `state` (12) and `reference` (12:
@@ -162,7 +213,10 @@ impl PyController {
         out.set_item("eta_r_dd", PyArray1::from_slice(py, d.eta_r_dd.as_slice()))?;
         out.set_item("f_hat", PyArray1::from_slice(py, d.f_hat.as_slice()))?;
         out.set_item("w_norm", d.w_norm)?;
-        out.set_item("attitude_command", PyArray1::from_slice(py, &d.attitude_command))?;
+        out.set_item(
+            "attitude_command",
+            PyArray1::from_slice(py, &d.attitude_command),
+        )?;
         out.set_item("flags", d.flags)?;
         Ok(out)
     }
@@ -180,7 +234,10 @@ impl PyController {
 
 pub(crate) fn unknown_controller(name: &str) -> PyErr {
     let names: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
-    parameter_error(format!("controller must be one of {}, got {name:?}", names.join(", ")))
+    parameter_error(format!(
+        "controller must be one of {}, got {name:?}",
+        names.join(", ")
+    ))
 }
 
 /// Names of the controllers the core implements.
@@ -205,9 +262,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(unmix, m)?)?;
     m.add_function(wrap_pyfunction!(noise_block, m)?)?;
     m.add_function(wrap_pyfunction!(derive_seed, m)?)?;
+    m.add_function(wrap_pyfunction!(sample_trajectory, m)?)?;
     m.add_function(wrap_pyfunction!(controller_names, m)?)?;
     m.add_function(wrap_pyfunction!(_debug_panic, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(flights::simulate_batch, m)?)?;
     m.add_class::<PyController>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -1,0 +1,480 @@
+"""Many flights at once: batches of scenarios and Monte Carlo sweeps, flown by the Rust core on
+all cores with the GIL released.
+
+Results are bit-identical whatever the number of workers or the chunking: every flight is
+independent and every Monte Carlo run draws its parameters from a generator seeded by the base
+seed and the run's index alone, so any run can be re-flown on its own (:func:`run_scenario`).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import json
+import math
+import os
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from ._bridge import flight_config, gains_config
+from .errors import ParameterError
+from .result import SimResult
+from .scenario import CHANNELS, Scenario
+from .simulate import check_controller, record_every, result_from_core
+
+__all__ = [
+    "BatchResult",
+    "simulate",
+    "monte_carlo",
+    "run_scenario",
+    "metrics_row",
+    "bytes_per_flight",
+]
+
+STATE_BYTES_PER_SAMPLE = 8 * (1 + 12 + 12 + 4 + 3 + 1 + 2 + 3 + 6) + 1
+"""Bytes a recorded sample takes in a :class:`SimResult` (t, state, reference, control and
+diagnostics): 353."""
+
+
+def bytes_per_flight(scenario: Scenario, record: str | int = "full") -> int:
+    """Memory the arrays of one flight of ``scenario`` take with recording mode ``record``
+    (the metrics row adds about 1 kB in every mode)."""
+    every = record_every(record)
+    if every is None:
+        return 0
+    return (scenario.steps // every + 1) * STATE_BYTES_PER_SAMPLE
+
+
+_AXES = ("x", "y", "z")
+_CONTROLS = ("T", "tau1", "tau2", "tau3")
+_VECTOR_LABELS = {"control_effort": _CONTROLS, "chattering": _CONTROLS}
+
+
+def metrics_row(metrics: Mapping[str, Any]) -> dict[str, float]:
+    """A flight's metrics as flat scalar columns: vectors become ``name_x`` (per axis) or
+    ``name_T``... (per control input), recovery times ``recovery_<channel>`` (inf: never
+    recovered, NaN: no such disturbance)."""
+    row: dict[str, float] = {}
+    for key, value in metrics.items():
+        if key == "recovery":
+            rec = {x["channel"]: x["recovery_time"] for x in value}
+            for c in CHANNELS:
+                v = rec.get(c, math.nan)
+                row[f"recovery_{c}"] = math.inf if v is None else float(v)
+        elif isinstance(value, (list, tuple)):
+            labels = _VECTOR_LABELS.get(key, _AXES)
+            for label, v in zip(labels, value, strict=True):
+                row[f"{key}_{label}"] = float(v)
+        else:
+            row[key] = float(value)
+    return row
+
+
+@dataclass
+class BatchResult:
+    """The flights of a batch: ``table`` holds one row per flight (columns as numpy arrays:
+    ``index``, ``controller``, ``status``, ``t_end``, ``message``, every metric flattened by
+    :func:`metrics_row`, and for a Monte Carlo sweep the sampled parameters); ``results`` the
+    :class:`SimResult` of each flight unless only metrics were recorded."""
+
+    table: dict[str, np.ndarray]
+    results: list[SimResult] | None = None
+    parameters: list[str] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.table["index"])
+
+    @property
+    def failed(self) -> np.ndarray:
+        """Indices of the flights that did not complete (diverged or failed)."""
+        return self.table["index"][self.table["status"] != "completed"]
+
+    def column(self, name: str) -> np.ndarray:
+        if name not in self.table:
+            raise ParameterError(f"no column {name!r}; columns: {', '.join(self.table)}")
+        return self.table[name]
+
+    def stacked(self, name: str) -> np.ndarray:
+        """``(runs, samples, ...)`` stack of one array of every flight (``t``, ``state``,
+        ``reference``, ``control``, or a diagnostic); flights must have been recorded and be of
+        equal length."""
+        if self.results is None:
+            raise ParameterError("stacked() needs recorded flights; this batch kept metrics only")
+        arrays = [getattr(r, name) if hasattr(r, name) else r.diagnostics[name] for r in self.results]
+        if len({a.shape for a in arrays}) != 1:
+            raise ParameterError(f"flights have different lengths; cannot stack {name!r}")
+        return np.stack(arrays)
+
+    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+        path = Path(path)
+        cols = list(self.table)
+        with path.open("w") as f:
+            f.write(",".join(cols) + "\n")
+            for i in range(len(self)):
+                f.write(",".join(_csv(self.table[c][i]) for c in cols) + "\n")
+        return path
+
+
+def _csv(v: object) -> str:
+    s = str(v)
+    return '"' + s.replace('"', "'") + '"' if ("," in s or " " in s) else s
+
+
+def _table(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    keys: list[str] = []
+    for r in rows:
+        for k in r:
+            if k not in keys:
+                keys.append(k)
+    table = {}
+    for k in keys:
+        values = [r.get(k, math.nan) for r in rows]
+        kind = object if any(isinstance(v, str) for v in values) else None
+        table[k] = np.array(values, dtype=kind) if kind else np.array(values, dtype=np.float64)
+    if "index" in table:
+        table["index"] = table["index"].astype(np.int64)
+    return table
+
+
+def _default_workers(workers: int | None) -> int:
+    if workers is None:
+        return os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError(f"workers must be an integer >= 1 or None, got {workers!r}")
+    return workers
+
+
+def _fly_chunk(
+    scenarios: Sequence[Scenario], controllers: Sequence[str], every: int | None, workers: int
+) -> list[dict[str, Any]]:
+    jobs = [(flight_config(s), gains_config(s.gains), c) for s, c in zip(scenarios, controllers, strict=True)]
+    return _core.simulate_batch(jobs, every, workers)
+
+
+def _row(index: int, controller: str, raw: dict[str, Any]) -> dict[str, Any]:
+    row: dict[str, Any] = {
+        "index": index,
+        "controller": controller,
+        "status": raw["status"],
+        "t_end": float(raw["t_end"]),
+        "message": raw["message"],
+    }
+    row.update(metrics_row(raw.get("metrics", {})))
+    return row
+
+
+def _progress_bar(total: int, enabled: bool | None):
+    if enabled is None:
+        enabled = total >= 200
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="flight", desc="quadctl", smoothing=0.1)
+
+
+def simulate(
+    scenarios: Iterable[Scenario],
+    controller: str | Sequence[str] = "rbfnn-intsmc",
+    workers: int | None = None,
+    record: str | int = "metrics",
+    progress: bool | None = None,
+    chunk_size: int = 256,
+) -> BatchResult:
+    """Fly every scenario (with ``controller``, or one controller per scenario) on ``workers``
+    threads (default: all cores). ``record`` as for :func:`quadctl.simulate`; the default keeps
+    metrics only. A progress bar shows for batches of 200 flights or more (``progress=``
+    forces it on or off). A flight that diverges or fails is reported in its row."""
+    scenarios = list(scenarios)
+    for i, s in enumerate(scenarios):
+        if not isinstance(s, Scenario):
+            raise ParameterError(f"scenarios[{i}] must be a quadctl.Scenario, got {type(s).__name__}")
+    if isinstance(controller, str):
+        controllers = [check_controller(controller)] * len(scenarios)
+    else:
+        controllers = [check_controller(c) for c in controller]
+        if len(controllers) != len(scenarios):
+            raise ParameterError(f"controller: {len(controllers)} names for {len(scenarios)} scenarios")
+    every = record_every(record)
+    workers = _default_workers(workers)
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise ParameterError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    bar = _progress_bar(len(scenarios), progress)
+    rows, results = [], [] if every is not None else None
+    try:
+        for start in range(0, len(scenarios), chunk_size):
+            part = slice(start, start + chunk_size)
+            raws = _fly_chunk(scenarios[part], controllers[part], every, workers)
+            for j, raw in enumerate(raws):
+                i = start + j
+                rows.append(_row(i, controllers[i], raw))
+                if results is not None:
+                    results.append(_result(scenarios[i], controllers[i], raw))
+            if bar is not None:
+                bar.update(len(raws))
+    finally:
+        if bar is not None:
+            bar.close()
+    return BatchResult(table=_table(rows), results=results)
+
+
+def _result(scenario: Scenario, controller: str, raw: dict[str, Any]) -> SimResult:
+    if raw["status"] == "error":
+        raw = dict(raw, metrics={})
+    return result_from_core(scenario, controller, raw)
+
+
+# --- Monte Carlo -------------------------------------------------------------------------
+
+
+Distribution = tuple | Callable[[np.random.Generator], float]
+
+
+def _draw(name: str, spec: Any, rng: np.random.Generator) -> float:
+    """One value of the distribution ``spec`` for parameter ``name``."""
+    if callable(spec):
+        return float(spec(rng))
+    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        return float(spec)
+    if not isinstance(spec, (tuple, list)) or not spec or not isinstance(spec[0], str):
+        raise ParameterError(
+            f"vary[{name!r}] must be a number, a callable(rng), or a tuple like ('uniform', lo, hi), "
+            f"('normal', mean, sd), ('lognormal', mean, sigma), ('choice', [values]), got {spec!r}"
+        )
+    kind, *args = spec
+    try:
+        if kind == "uniform":
+            lo, hi = (float(a) for a in args)
+            return float(rng.uniform(lo, hi))
+        if kind == "normal":
+            mean, sd = (float(a) for a in args)
+            return float(rng.normal(mean, sd))
+        if kind == "lognormal":
+            mean, sigma = (float(a) for a in args)
+            return float(rng.lognormal(mean, sigma))
+        if kind == "choice":
+            (values,) = args
+            return float(values[int(rng.integers(len(values)))])
+    except (TypeError, ValueError) as e:
+        raise ParameterError(f"vary[{name!r}]: bad arguments for {kind!r}: {args!r} ({e})") from None
+    raise ParameterError(f"vary[{name!r}]: unknown distribution {kind!r}; use uniform, normal, lognormal or choice")
+
+
+def _apply(s: Scenario, name: str, value: float) -> Scenario:
+    """``s`` with the parameter ``name`` (``params.m``, ``gains.kv``, ``disturbances.magnitude.x``,
+    ``disturbances.onset.phi``, ``noise.sd.z``, ``initial_state.z``...) set to ``value``."""
+    from .result import STATE_LABELS
+
+    head, _, rest = name.partition(".")
+    if head in ("params", "gains") and rest:
+        return s.replace(**{head: {rest: value}})
+    if head == "disturbances" and rest:
+        what, _, channel = rest.partition(".")
+        if what in ("magnitude", "onset"):
+            values = list(getattr(s.disturbances, what))
+            idx = range(6) if not channel else [_channel(name, channel)]
+            for c in idx:
+                values[c] = value
+            return s.replace(disturbances=replace(s.disturbances, **{what: tuple(values)}))
+    if head == "noise" and rest.startswith("sd"):
+        if s.noise is None:
+            raise ParameterError(f"vary[{name!r}]: the scenario has no noise")
+        _, _, channel = rest.partition(".")
+        sd = list(s.noise.sd)
+        for c in range(6) if not channel else [_channel(name, channel)]:
+            sd[c] = value
+        return s.replace(noise=replace(s.noise, sd=tuple(sd)))
+    if head == "initial_state" and rest in STATE_LABELS:
+        s0 = list(s.initial_state)
+        s0[STATE_LABELS.index(rest)] = value
+        return s.replace(initial_state=tuple(s0))
+    if head == "duration" and not rest:
+        return s.replace(duration=value)
+    raise ParameterError(
+        f"vary: unknown parameter {name!r}; use params.<field>, gains.<field>, "
+        "disturbances.magnitude[.<channel>], disturbances.onset[.<channel>], noise.sd[.<channel>], "
+        "initial_state.<state>"
+    )
+
+
+def _channel(name: str, channel: str) -> int:
+    if channel not in CHANNELS:
+        raise ParameterError(f"vary[{name!r}]: unknown channel {channel!r}; channels are {', '.join(CHANNELS)}")
+    return CHANNELS.index(channel)
+
+
+def run_scenario(scenario: Scenario, index: int, vary: Mapping[str, Any] | None = None, seed: int = 0) -> Scenario:
+    """The scenario of run ``index`` of ``monte_carlo(scenario, n, vary, seed)``: its parameters
+    are drawn from ``numpy.random.default_rng([seed, index])`` in the sorted order of ``vary``'s
+    names, and, if the scenario has noise, its noise seed is ``derive_seed(seed, index)``."""
+    if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
+        raise ParameterError(f"index must be an integer >= 0, got {index!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
+        raise ParameterError(f"seed must be an integer in [0, 2^63), got {seed!r}")
+    rng = np.random.default_rng([int(seed), int(index)])
+    s = scenario
+    for name in sorted(vary or {}):
+        s = _apply(s, name, _draw(name, vary[name], rng))  # type: ignore[index]
+    if s.noise is not None:
+        s = s.replace(noise=replace(s.noise, seed=_core.derive_seed(int(seed), int(index))))
+    return s
+
+
+def _sampled(s: Scenario, names: Iterable[str]) -> dict[str, float]:
+    """The values of the varied parameters in scenario ``s`` (for the results table)."""
+    out = {}
+    for name in names:
+        head, _, rest = name.partition(".")
+        if head in ("params", "gains"):
+            out[name] = float(getattr(getattr(s, head), rest))
+        elif head == "disturbances":
+            what, _, channel = rest.partition(".")
+            out[name] = float(getattr(s.disturbances, what)[_channel(name, channel) if channel else 0])
+        elif head == "noise":
+            _, _, channel = rest.partition(".")
+            out[name] = float(s.noise.sd[_channel(name, channel) if channel else 0])  # type: ignore[union-attr]
+        elif head == "initial_state":
+            from .result import STATE_LABELS
+
+            out[name] = float(s.initial_state[STATE_LABELS.index(rest)])
+        elif head == "duration":
+            out[name] = s.duration
+    return out
+
+
+def _mc_chunk(
+    scenario: Scenario,
+    vary: Mapping[str, Any],
+    seed: int,
+    indices: Sequence[int],
+    controller: str,
+    every: int | None,
+    workers: int,
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Fly runs ``indices`` of a sweep; returns their table rows and raw outputs. A module-level
+    function so that executors in other processes (Dask) can run it."""
+    scenarios = [run_scenario(scenario, i, vary, seed) for i in indices]
+    raws = _fly_chunk(scenarios, [controller] * len(scenarios), every, workers)
+    rows = []
+    for i, s, raw in zip(indices, scenarios, raws, strict=True):
+        row = _row(i, controller, raw)
+        row.update(_sampled(s, sorted(vary)))
+        if s.noise is not None:
+            row["noise_seed"] = float(s.noise.seed)
+        rows.append(row)
+    return rows, raws
+
+
+def _chunk_file(out_dir: Path, start: int) -> Path:
+    return out_dir / f"chunk_{start:08d}.json"
+
+
+def _save_chunk(out_dir: Path, start: int, rows: list[dict[str, Any]]) -> None:
+    from .io import jsonable
+
+    path = _chunk_file(out_dir, start)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(jsonable(_encode_inf(rows))))
+    tmp.replace(path)  # atomic: a chunk file is complete or absent
+
+
+def _encode_inf(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{k: ("inf" if isinstance(v, float) and v == math.inf else v) for k, v in r.items()} for r in rows]
+
+
+def _load_chunk(path: Path) -> list[dict[str, Any]]:
+    rows = json.loads(path.read_text())
+    return [{k: (math.inf if v == "inf" else (math.nan if v is None else v)) for k, v in r.items()} for r in rows]
+
+
+def monte_carlo(
+    scenario: Scenario,
+    n: int,
+    vary: Mapping[str, Any] | None = None,
+    seed: int = 0,
+    workers: int | None = None,
+    executor: concurrent.futures.Executor | None = None,
+    controller: str = "rbfnn-intsmc",
+    record: str | int = "metrics",
+    out_dir: str | os.PathLike[str] | None = None,
+    chunk_size: int = 256,
+    progress: bool | None = None,
+) -> BatchResult:
+    """``n`` flights of ``scenario`` with parameters drawn from ``vary`` (see :func:`run_scenario`).
+
+    ``vary`` maps parameter names to distributions: ``{"params.m": ("uniform", 0.6, 0.9),
+    "params.ixx": ("normal", 0.004, 4e-4), "disturbances.onset.x": ("uniform", 3, 7),
+    "gains.kv": ("choice", [10, 15, 20])}`` (a callable ``f(rng)`` or a constant also work).
+    Flights run in chunks of ``chunk_size`` on ``workers`` threads, or, with ``executor`` (any
+    ``concurrent.futures.Executor``, e.g. ``dask.distributed.Client(...).get_executor()``), one
+    chunk per task on the executor's workers. With ``out_dir``, each finished chunk's rows are
+    written there as they arrive (``chunk_<start>.json``) and chunks already on disk are not
+    flown again, so an interrupted sweep resumes. Metrics-only results (the default) can always
+    be resumed; recorded trajectories are kept only for chunks flown in this call.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ParameterError(f"scenario must be a quadctl.Scenario, got {type(scenario).__name__}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ParameterError(f"n must be an integer >= 1, got {n!r}")
+    vary = dict(vary or {})
+    controller = check_controller(controller)
+    every = record_every(record)
+    run_scenario(scenario, 0, vary, seed)  # validates vary and seed before anything runs
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise ParameterError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    workers = _default_workers(workers)
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    starts = list(range(0, int(n), chunk_size))
+    chunk_rows: dict[int, list[dict[str, Any]]] = {}
+    chunk_results: dict[int, list[SimResult]] = {}
+    todo = []
+    for start in starts:
+        if out is not None and _chunk_file(out, start).exists():
+            chunk_rows[start] = _load_chunk(_chunk_file(out, start))
+        else:
+            todo.append(start)
+    bar = _progress_bar(int(n), progress)
+    if bar is not None:
+        bar.update(sum(len(r) for r in chunk_rows.values()))
+
+    def finished(start: int, rows: list[dict[str, Any]], raws: list[dict[str, Any]]) -> None:
+        chunk_rows[start] = rows
+        if out is not None:
+            _save_chunk(out, start, rows)
+        if every is not None:
+            idx = range(start, start + len(rows))
+            chunk_results[start] = [
+                _result(run_scenario(scenario, i, vary, seed), controller, raw)
+                for i, raw in zip(idx, raws, strict=True)
+            ]
+        if bar is not None:
+            bar.update(len(rows))
+
+    def indices(start: int) -> list[int]:
+        return list(range(start, min(start + chunk_size, int(n))))
+
+    try:
+        if executor is None:
+            for start in todo:
+                finished(start, *_mc_chunk(scenario, vary, seed, indices(start), controller, every, workers))
+        else:
+            futures = {
+                executor.submit(_mc_chunk, scenario, vary, seed, indices(start), controller, every, 1): start
+                for start in todo
+            }
+            for fut in concurrent.futures.as_completed(futures):
+                finished(futures[fut], *fut.result())
+    finally:
+        if bar is not None:
+            bar.close()
+    rows = [row for start in starts for row in chunk_rows[start]]
+    results = None
+    if every is not None and len(chunk_results) == len(starts):
+        results = [r for start in starts for r in chunk_results[start]]
+    return BatchResult(table=_table(rows), results=results, parameters=sorted(vary))

@@ -1,0 +1,124 @@
+"""The ``quadctl`` command line.
+
+``quadctl run SCENARIO`` flies one scenario and writes arrays, metrics and figures;
+``quadctl scenarios`` lists what ships; ``quadctl reproduce`` regenerates the paper's
+simulation section; ``quadctl sweep`` runs a Monte Carlo sweep.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .errors import QuadctlError
+from .scenario import Scenario
+from .simulate import BACKENDS, CONTROLLERS
+
+__all__ = ["main"]
+
+
+def resolve_scenario(name_or_path: str) -> Scenario:
+    """A shipped scenario by name, or a user's TOML file by path."""
+    from .scenario_files import builtin_scenario, load_scenario
+
+    if name_or_path.endswith(".toml") or Path(name_or_path).is_file():
+        return load_scenario(name_or_path)
+    return builtin_scenario(name_or_path)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from . import plot
+    from .io import save_arrays, save_metrics
+    from .metrics import metrics_table
+    from .simulate import simulate
+
+    scenario = resolve_scenario(args.scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    for controller in args.controller:
+        r = simulate(scenario, controller=controller, backend=args.backend)
+        stem = f"{scenario.name}_{controller}"
+        save_arrays(r, out / f"{stem}.npz")
+        save_metrics(r, out / f"{stem}.json")
+        if not r.completed:
+            print(f"{controller}: {r.status} - {r.message}", file=sys.stderr)
+        results.append(r)
+    figures = plot.save_figures(results, out, prefix=f"{scenario.name}")
+    print(metrics_table(results))
+    print(f"\nwrote {2 * len(results)} data files and {len(figures)} figures to {out}")
+    return 0
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from .scenario_files import builtin_scenarios
+
+    for name, description in builtin_scenarios().items():
+        print(f"{name:12s} {description}")
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    reproduce(Path(args.out), progress=not args.quiet)
+    return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep_cli import run_sweep
+
+    return run_sweep(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="quadctl", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="fly one scenario; write .npz, .json and .png files")
+    run.add_argument("scenario", help="a shipped scenario name (see 'quadctl scenarios') or a .toml file")
+    run.add_argument(
+        "--controller",
+        action="append",
+        choices=CONTROLLERS,
+        help="controller to fly (repeat to compare; default rbfnn-intsmc)",
+    )
+    run.add_argument("--backend", choices=BACKENDS, default="rust")
+    run.add_argument("--out", default="out", help="output folder (default ./out)")
+    run.set_defaults(func=_cmd_run)
+
+    sc = sub.add_parser("scenarios", help="list the shipped scenarios")
+    sc.set_defaults(func=_cmd_scenarios)
+
+    rep = sub.add_parser("reproduce", help="regenerate the paper's simulation section (figures, tables, report)")
+    rep.add_argument("--out", default="reproduction", help="output folder (default ./reproduction)")
+    rep.add_argument("--quiet", action="store_true", help="no progress output")
+    rep.set_defaults(func=_cmd_reproduce)
+
+    sw = sub.add_parser("sweep", help="Monte Carlo sweep of a scenario")
+    sw.add_argument("scenario", help="a shipped scenario name or a .toml file")
+    sw.add_argument("--n", type=int, required=True, help="number of flights")
+    sw.add_argument("--workers", type=int, default=None, help="threads (default: all cores)")
+    sw.add_argument("--controller", action="append", choices=CONTROLLERS)
+    sw.add_argument("--seed", type=int, default=0)
+    sw.add_argument("--vary", action="append", default=[], help="NAME=SPEC, e.g. params.m=uniform:0.6:0.9")
+    sw.add_argument("--out", default="sweep", help="output folder (default ./sweep)")
+    sw.set_defaults(func=_cmd_sweep)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.command == "run" and not args.controller:
+        args.controller = ["rbfnn-intsmc"]
+    try:
+        return int(args.func(args))
+    except QuadctlError as e:
+        print(f"quadctl: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

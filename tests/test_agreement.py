@@ -1,0 +1,84 @@
+"""The Rust core against the pure-Python reference: the same model, integrator, controllers
+and closed loop, written independently from docs/algorithm.md, must agree to within 1e-8
+(m, rad) at every sample of the paper's flights."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import quadctl
+from quadctl import dynamics as rust_dyn
+from quadctl import reference
+
+TOLERANCE = 1e-8
+"""m and rad; the observed differences are ~1e-14 (rounding), so 1e-8 leaves room for
+compilers and platforms while catching any modelling difference, which shows up at 1e-4 or more."""
+
+
+@pytest.mark.parametrize(
+    ("scenario", "controller"),
+    [
+        ("paper-4.1", "rbfnn-intsmc"),
+        ("paper-4.1", "pd-intsmc"),
+        ("paper-4.3", "rbfnn-intsmc"),
+        ("paper-4.3", "bs-nlhinf"),
+        ("paper-4.3", "intbs-nlhinf"),
+        ("paper-4.2", "rbfnn-intsmc"),
+    ],
+)
+def test_rust_matches_reference_at_every_sample(fly, scenario, controller):
+    rust = fly(scenario, controller, "rust")
+    ref = fly(scenario, controller, "reference")
+    assert rust.status == ref.status == "completed"
+    assert rust.t.shape == ref.t.shape == (quadctl.scenario(scenario).steps + 1,)
+    np.testing.assert_array_equal(rust.t, ref.t)
+    pose = np.abs(rust.state[:, :6] - ref.state[:, :6]).max()
+    assert pose < TOLERANCE, f"position/attitude differ by {pose:.3e}"
+    rates = np.abs(rust.state[:, 6:] - ref.state[:, 6:]).max()
+    assert rates < 1e3 * TOLERANCE
+    assert np.abs(rust.reference[:, :6] - ref.reference[:, :6]).max() < TOLERANCE
+    # Controls are forces of order 10 N and torques of order 10 N m.
+    assert np.abs(rust.control - ref.control).max() < 1e3 * TOLERANCE
+    assert np.abs(rust.diagnostics["w_norm"] - ref.diagnostics["w_norm"]).max() < 1e3 * TOLERANCE
+    np.testing.assert_array_equal(rust.diagnostics["flags"], ref.diagnostics["flags"])
+
+
+def test_noise_generator_is_the_same_sequence():
+    rust = quadctl._core.noise_block(42, 2000)
+    ref = reference.noise_block(42, 2000)
+    assert rust.shape == ref.shape == (2000, 6)
+    assert np.abs(rust - ref).max() < 1e-14
+
+
+def test_noise_applied_in_example_4_2_matches(fly):
+    rust = fly("paper-4.2", "rbfnn-intsmc", "rust").diagnostics["noise"]
+    ref = fly("paper-4.2", "rbfnn-intsmc", "reference").diagnostics["noise"]
+    assert np.abs(rust - ref).max() < 1e-14
+    assert rust[:-1].std() == pytest.approx(1.0, abs=0.02)
+
+
+def _random_states(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    s = rng.uniform(-1.0, 1.0, size=(n, 12))
+    s[:, 3:5] *= 1.3
+    s[:, 9:] *= 5.0
+    return s
+
+
+@pytest.mark.parametrize("i", range(20))
+def test_model_functions_agree(i):
+    p = quadctl.QuadParams(iyy=0.0052)
+    s = _random_states(20, 7)[i]
+    eta, eta_d = s[3:6], s[9:12]
+    np.testing.assert_allclose(rust_dyn.mass_matrix(eta, p), reference.mass_matrix(eta, p), rtol=0, atol=1e-17)
+    np.testing.assert_allclose(
+        rust_dyn.coriolis_matrix(eta, eta_d, p), reference.coriolis_matrix(eta, eta_d, p), rtol=0, atol=1e-16
+    )
+    tau = np.array([0.01, -0.02, 0.005])
+    force, torque = (0.5, -1.0, 2.0), (0.1, 0.0, -0.2)
+    a = rust_dyn.state_derivative(0.3, s, 8.0, tau, p, force=force, torque=torque)
+    b = reference.state_derivative(0.3, s, 8.0, tau, p, force=force, torque=torque)
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+    u = np.array([7.3, 0.02, -0.01, 0.003])
+    np.testing.assert_allclose(rust_dyn.rotor_unmix(u, p), reference.inverse_mixer(u, p), rtol=1e-13)

@@ -1,0 +1,107 @@
+"""Bad input gets a clear exception naming the field and its allowed range; nothing panics into Python."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import quadctl
+from quadctl import ParameterError
+
+S = quadctl.scenario("paper-4.1")
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: quadctl.QuadParams(m=-0.74), r"QuadParams\.m must be > 0"),
+        (lambda: quadctl.QuadParams(ixx=0.0), r"QuadParams\.ixx must be > 0"),
+        (lambda: quadctl.QuadParams(g=float("nan")), r"QuadParams\.g must be finite"),
+        (lambda: quadctl.QuadParams(izz=float("inf")), r"QuadParams\.izz must be finite"),
+        (lambda: quadctl.QuadParams(m="heavy"), r"QuadParams\.m must be a real number"),
+        (lambda: quadctl.Gains(kv=0.0), r"Gains\.kv must be > 0"),
+        (lambda: quadctl.Gains(centers=(0.0, 1.0)), r"Gains\.centers must have exactly 7"),
+        (lambda: S.replace(rate_hz=0.0), r"Scenario\.rate_hz must be > 0"),
+        (lambda: S.replace(rate_hz=-100.0), r"Scenario\.rate_hz must be > 0"),
+        (lambda: S.replace(duration=float("nan")), r"Scenario\.duration must be finite"),
+        (lambda: S.replace(substeps=0), r"Scenario\.substeps must be an integer in \[1, 1000\]"),
+        (lambda: S.replace(initial_state=(0.0,) * 11), r"Scenario\.initial_state must have 12 values"),
+        (lambda: S.replace(initial_state=(0, 0, 0, 0, 1.6, 0) + (0,) * 6), r"initial_state"),
+        (lambda: quadctl.Noise(sd=(-1.0,) * 6), r"Noise\.sd\[x\] must be >= 0"),
+        (lambda: quadctl.Noise(seed=-1), r"Noise\.seed must be in \[0, 2\^64\)"),
+        (lambda: quadctl.simulate(S, controller="pid"), r"controller must be one of rbfnn-intsmc"),
+        (lambda: quadctl.simulate(S, backend="gpu"), r"backend must be one of rust, reference"),
+        (lambda: quadctl.simulate(S, record=0), r"record must be 'full', 'metrics' or an integer >= 1"),
+        (lambda: quadctl.simulate("paper-4.1"), r"scenario must be a quadctl.Scenario"),
+        (lambda: quadctl.scenario("paper-9.9"), r"paper-9.9"),
+        (lambda: quadctl.Controller("lqr"), r"controller must be one of"),
+        (lambda: quadctl.Controller("rbfnn-intsmc", rate_hz=0), r"rate_hz must be finite and > 0"),
+        (lambda: quadctl.Controller("rbfnn-intsmc", rate_hz=float("inf")), r"rate_hz must be finite and > 0"),
+        (lambda: quadctl.Controller("rbfnn-intsmc", rate_hz="fast"), r"rate_hz must be a number"),
+        (lambda: quadctl.Controller().update(0.0, np.zeros(11), np.zeros(12)), r"state must have 12 values, got 11"),
+        (lambda: quadctl.Controller().update(0.0, np.zeros(12), np.zeros(3)), r"reference must have 12 values, got 3"),
+        (lambda: quadctl.Controller().update(0.0, "state", np.zeros(12)), r"state must be a sequence of 12"),
+        (lambda: quadctl.dynamics.mass_matrix([0.1, 0.2]), r"eta must have 3 values, got 2"),
+        (lambda: quadctl.dynamics.state_derivative(0, np.zeros(12), 1.0, [0, 0]), r"tau must have 3 values"),
+        (lambda: quadctl.dynamics.mass_matrix(np.zeros((3, 3))), r"eta must have 3 values, got 9"),
+    ],
+)
+def test_bad_input_raises_a_named_parameter_error(make, match):
+    with pytest.raises(ParameterError, match=match):
+        make()
+
+
+def test_parameter_error_is_a_value_error():
+    assert issubclass(ParameterError, ValueError)
+    with pytest.raises(ValueError):
+        quadctl.QuadParams(m=0)
+
+
+def test_the_core_validates_on_its_own():
+    """Dictionaries that bypass the Python dataclasses are still checked by the core."""
+    from quadctl._bridge import flight_config, gains_config
+
+    flight = flight_config(S)
+    flight["params"]["m"] = -1.0
+    with pytest.raises(ParameterError, match=r"params\.m must be finite and > 0, got -1"):
+        quadctl._core.simulate(flight, gains_config(S.gains), "rbfnn-intsmc")
+    flight = flight_config(S)
+    del flight["rate_hz"]
+    with pytest.raises(ParameterError, match=r"flight\.rate_hz is missing"):
+        quadctl._core.simulate(flight, gains_config(S.gains), "rbfnn-intsmc")
+    flight = flight_config(S)
+    flight["duration"] = "long"
+    with pytest.raises(ParameterError, match=r"flight\.duration has the wrong type \(str\)"):
+        quadctl._core.simulate(flight, gains_config(S.gains), "rbfnn-intsmc")
+    gains = gains_config(S.gains)
+    gains["k_n"] = 0.0
+    with pytest.raises(ParameterError, match=r"gains\.k_n must be finite and > 0"):
+        quadctl._core.simulate(flight_config(S), gains, "rbfnn-intsmc")
+
+
+def test_a_panic_in_the_core_arrives_as_an_exception():
+    with pytest.raises(quadctl.InternalError, match="deliberate panic"):
+        quadctl._core._debug_panic()
+    # The interpreter and the module are still usable afterwards.
+    assert quadctl.simulate(S.replace(duration=0.1, disturbances=quadctl.Disturbances())).completed
+
+
+@pytest.mark.parametrize("backend", quadctl.BACKENDS)
+def test_a_diverging_flight_ends_with_status_and_data(backend):
+    """Too slow a control rate for the attitude gains (k_w h = 1): the flight leaves the
+    envelope after 0.29 s and stops there, with finite data up to then."""
+    s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4)
+    r = quadctl.simulate(s, backend=backend)
+    assert r.status == "diverged" and not r.completed
+    assert 0 < r.t_end < 5.0 and r.t[-1] == r.t_end
+    assert len(r.t) == len(r.state) == len(r.control) and len(r.t) < s.steps + 1
+    assert np.isfinite(r.state).all() and np.isfinite(r.control).all()
+    assert "left the flight envelope" in r.message or "non-finite" in r.message
+
+
+def test_diverged_flights_agree_between_backends():
+    s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4)
+    a = quadctl.simulate(s)
+    b = quadctl.simulate(s, backend="reference")
+    assert a.t_end == b.t_end == pytest.approx(0.29) and len(a.t) == len(b.t) == 30
+    assert np.abs(a.state - b.state).max() < 1e-8

@@ -1,0 +1,98 @@
+"""The Python API of a flight: shapes, fields, recording modes, and the same fields from both backends."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import quadctl
+
+
+def _same(a, b) -> bool:
+    """Equality of metric dicts, with NaN equal to NaN."""
+    return repr(a) == repr(b)
+
+
+SHORT = quadctl.scenario("paper-4.1").replace(duration=2.0, disturbances=quadctl.Disturbances())
+
+
+@pytest.mark.parametrize("backend", quadctl.BACKENDS)
+@pytest.mark.parametrize("controller", quadctl.CONTROLLERS)
+def test_result_fields_and_shapes(backend, controller):
+    r = quadctl.simulate(SHORT, controller=controller, backend=backend)
+    n = SHORT.steps + 1
+    assert (r.controller, r.backend, r.status, r.t_end) == (controller, backend, "completed", 2.0)
+    assert r.t.shape == (n,) and r.t[1] == pytest.approx(1e-3)
+    assert r.state.shape == (n, 12) and r.reference.shape == (n, 12) and r.control.shape == (n, 4)
+    shapes = {k: v.shape for k, v in r.diagnostics.items()}
+    assert shapes == {
+        "f_hat": (n, 3),
+        "w_norm": (n,),
+        "attitude_command": (n, 2),
+        "eta_r_dd": (n, 3),
+        "flags": (n,),
+        "noise": (n, 6),
+    }
+    np.testing.assert_array_equal(r.state[0], SHORT.initial_state)
+    assert np.isfinite(r.state).all() and np.isfinite(r.control).all()
+    # The reference's position part is the trajectory; its attitude part the filtered command.
+    np.testing.assert_allclose(r.reference[0, :3], [0.5, 0.0, 1.0], atol=1e-15)
+    assert r.reference[0, 3] == pytest.approx(r.diagnostics["attitude_command"][0, 0])
+    assert r.error.shape == (n, 12)
+    for key in ("pos_rms", "pos_max", "att_rms", "final_pos_error", "pos_rms_total", "recovery"):
+        assert key in r.metrics
+    assert len(r.metrics["pos_rms"]) == 3
+
+
+def test_network_is_off_in_the_baseline():
+    pd = quadctl.simulate(SHORT, controller="pd-intsmc")
+    nn = quadctl.simulate(SHORT, controller="rbfnn-intsmc")
+    assert np.all(pd.diagnostics["w_norm"] == 0.0) and np.all(pd.diagnostics["f_hat"] == 0.0)
+    assert nn.diagnostics["w_norm"][-1] > 0.0
+
+
+def test_decimated_recording_keeps_every_kth_sample_and_full_rate_metrics():
+    full = quadctl.simulate(SHORT)
+    dec = quadctl.simulate(SHORT, record=10)
+    assert dec.t.shape == (SHORT.steps // 10 + 1,)
+    np.testing.assert_array_equal(dec.state, full.state[::10])
+    np.testing.assert_array_equal(dec.control, full.control[::10])
+    assert _same(dec.metrics, full.metrics)
+
+
+def test_same_inputs_give_bit_identical_results():
+    a = quadctl.simulate(quadctl.scenario("paper-4.2").replace(duration=3.0, disturbances=quadctl.Disturbances()))
+    b = quadctl.simulate(quadctl.scenario("paper-4.2").replace(duration=3.0, disturbances=quadctl.Disturbances()))
+    assert a.state.tobytes() == b.state.tobytes() and a.control.tobytes() == b.control.tobytes()
+
+
+def test_substeps_converge_to_the_same_flight():
+    one = quadctl.simulate(SHORT)
+    four = quadctl.simulate(SHORT.replace(substeps=4))
+    # Same controller samples; RK4 with h = 1 ms is already accurate to far below a millimetre.
+    assert np.abs(one.state[:, :3] - four.state[:, :3]).max() < 1e-6
+
+
+def test_rate_changes_the_discretisation_not_the_behaviour():
+    fast = quadctl.simulate(SHORT)
+    slow = quadctl.simulate(SHORT.replace(rate_hz=500.0))
+    assert slow.t.shape == (1001,)
+    # dt explicit in every update: at half the rate the trajectory stays within a few mm.
+    assert np.abs(fast.state[::2, :3] - slow.state[:, :3]).max() < 5e-3
+
+
+def test_dynamics_api_shapes():
+    eta, rate = np.array([0.1, 0.2, 0.3]), np.array([0.5, -0.2, 0.1])
+    assert quadctl.dynamics.mass_matrix(eta).shape == (3, 3)
+    assert quadctl.dynamics.coriolis_matrix(eta, rate).shape == (3, 3)
+    d = quadctl.dynamics.state_derivative(0.0, np.zeros(12), 0.74 * 9.81, [0, 0, 0])
+    assert d.shape == (12,) and np.abs(d).max() < 1e-15
+    d = quadctl.dynamics.state_derivative(0.0, np.zeros(12), 0.74 * 9.81, [0, 0, 0], force=(5, 0, 0))
+    assert d[6] == pytest.approx(-5 / 0.74)
+    w = quadctl.dynamics.rotor_unmix([0.74 * 9.81, 0, 0, 0])
+    np.testing.assert_allclose(quadctl.dynamics.rotor_mix(w), [0.74 * 9.81, 0, 0, 0], atol=1e-12)
+
+
+def test_scenario_replace_accepts_partial_params_and_gains():
+    s = SHORT.replace(params={"m": 0.9}, gains={"kv": 10.0})
+    assert s.params.m == 0.9 and s.params.ixx == 0.004 and s.gains.kv == 10.0 and s.gains.lam == 3.0
