@@ -97,14 +97,15 @@ def test_4_3_bs_nlhinf_has_a_steady_state_error_the_proposed_controller_does_not
 def test_4_3_integral_backstepping_removes_most_of_it(fly):
     bs = fly("paper-4.3", "bs-nlhinf").metrics
     intbs = fly("paper-4.3", "intbs-nlhinf").metrics
-    # Measured 0.027 m against 0.35 m (8 %); require under a quarter.
+    # Measured 0.013 m against 0.35 m (4 %); require under a quarter.
     assert intbs["steady_state_pos_total"] < 0.25 * bs["steady_state_pos_total"]
     assert intbs["steady_state_att_total"] < 1e-3
 
 
 def test_4_3_proposed_controller_recovers_faster_than_intbs(fly):
     """The paper: compared with IntBS/NLH-infinity, the proposed controller reduces the
-    convergence time under the same disturbances (measured: x 0.18 s vs 3.65 s)."""
+    convergence time under the same disturbances (measured: x 0.18 s vs 0.88 s; y and z 0 s vs
+    0.78 and 0.98 s: the proposed controller never leaves the 5 cm band)."""
     nn = _recoveries(fly("paper-4.3", "rbfnn-intsmc"))
     intbs = _recoveries(fly("paper-4.3", "intbs-nlhinf"))
     for ch in ("x", "y", "z"):

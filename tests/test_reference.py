@@ -7,6 +7,7 @@ generator, the trajectories, the controllers' building blocks and the closed loo
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -412,13 +413,14 @@ def test_backstepping_desired_accelerations_by_hand():
     ref = [0.1, -0.2, 0.3] + [0.0] * 9
     e1 = np.array([0.1, -0.2, 0.3])
     ge3 = np.array([0.0, 0.0, P.g])
-    bs = make_controller("bs-nlhinf", P, G, RATE)
+    g = dataclasses.replace(G, bs_k1=4.0, bs_k2=11.0, bs_lambda=2.0)
+    bs = make_controller("bs-nlhinf", P, g, RATE)
     np.testing.assert_allclose(bs.desired_acceleration(state, ref), 45.0 * e1 + ge3, rtol=1e-14)
     moving = state[:6] + [0.5, 0.0, -0.5] + [0.0] * 3  # velocity error -xi_d: (k1 + k2) (-xi_d)
     np.testing.assert_allclose(
         bs.desired_acceleration(moving, ref), 45.0 * e1 - 15.0 * np.array([0.5, 0.0, -0.5]) + ge3, rtol=1e-14
     )
-    intbs = make_controller("intbs-nlhinf", P, G, RATE)
+    intbs = make_controller("intbs-nlhinf", P, g, RATE)
     np.testing.assert_allclose(intbs.desired_acceleration(state, ref), 47.0 * e1 + ge3, rtol=1e-14)
     np.testing.assert_allclose(intbs.desired_acceleration(state, ref), (47.0 + 22.0 * h) * e1 + ge3, rtol=1e-14)
 

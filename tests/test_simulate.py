@@ -96,3 +96,12 @@ def test_dynamics_api_shapes():
 def test_scenario_replace_accepts_partial_params_and_gains():
     s = SHORT.replace(params={"m": 0.9}, gains={"kv": 10.0})
     assert s.params.m == 0.9 and s.params.ixx == 0.004 and s.gains.kv == 10.0 and s.gains.lam == 3.0
+
+
+def test_python_and_rust_defaults_are_the_same():
+    """The defaults live on both sides of the boundary (Rust users get them too); they must not drift."""
+    from quadctl._bridge import gains_config, params_config
+
+    assert quadctl._core.default_params() == params_config(quadctl.QuadParams())
+    assert quadctl._core.default_gains() == gains_config(quadctl.Gains())
+    assert quadctl._core.controller_names() == list(quadctl.CONTROLLERS)

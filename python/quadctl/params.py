@@ -92,7 +92,7 @@ class Gains:
     thrust_min_ratio: float = 0.05
     bs_k1: float = 4.0
     bs_k2: float = 11.0
-    bs_lambda: float = 2.0
+    bs_lambda: float = 10.0
     hinf_w1: float = 1.0
     hinf_w2: float = 20.0
     hinf_w3: float = 50.0

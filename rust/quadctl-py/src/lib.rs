@@ -240,6 +240,60 @@ pub(crate) fn unknown_controller(name: &str) -> PyErr {
     ))
 }
 
+/// The core's default vehicle parameters (Table 1), for checking the Python defaults against.
+#[pyfunction]
+fn default_params<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let p = quadctl_core::QuadParams::default();
+    let d = PyDict::new(py);
+    for (k, v) in [
+        ("m", p.m),
+        ("g", p.g),
+        ("d", p.d),
+        ("ixx", p.ixx),
+        ("iyy", p.iyy),
+        ("izz", p.izz),
+        ("b", p.b),
+        ("kappa", p.kappa),
+        ("omega_max", p.omega_max),
+    ] {
+        d.set_item(k, v)?;
+    }
+    Ok(d)
+}
+
+/// The core's default gains, for checking the Python defaults against.
+#[pyfunction]
+fn default_gains<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let g = quadctl_core::Gains::default();
+    let d = PyDict::new(py);
+    d.set_item("centers", g.centers.to_vec())?;
+    for (k, v) in [
+        ("lam", g.lam),
+        ("kv", g.kv),
+        ("adapt", g.adapt),
+        ("sigma", g.sigma),
+        ("k_w", g.k_w),
+        ("rho_w", g.rho_w),
+        ("a_w", g.a_w),
+        ("k_n", g.k_n),
+        ("rho_n", g.rho_n),
+        ("a_n", g.a_n),
+        ("filter_wn", g.filter_wn),
+        ("filter_zeta", g.filter_zeta),
+        ("thrust_min_ratio", g.thrust_min_ratio),
+        ("bs_k1", g.bs_k1),
+        ("bs_k2", g.bs_k2),
+        ("bs_lambda", g.bs_lambda),
+        ("hinf_w1", g.hinf_w1),
+        ("hinf_w2", g.hinf_w2),
+        ("hinf_w3", g.hinf_w3),
+        ("hinf_wu", g.hinf_wu),
+    ] {
+        d.set_item(k, v)?;
+    }
+    Ok(d)
+}
+
 /// Names of the controllers the core implements.
 #[pyfunction]
 fn controller_names() -> Vec<&'static str> {
@@ -264,6 +318,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(derive_seed, m)?)?;
     m.add_function(wrap_pyfunction!(sample_trajectory, m)?)?;
     m.add_function(wrap_pyfunction!(controller_names, m)?)?;
+    m.add_function(wrap_pyfunction!(default_params, m)?)?;
+    m.add_function(wrap_pyfunction!(default_gains, m)?)?;
     m.add_function(wrap_pyfunction!(_debug_panic, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate_batch, m)?)?;

@@ -52,7 +52,7 @@ impl Default for Gains {
             thrust_min_ratio: 0.05,
             bs_k1: 4.0,
             bs_k2: 11.0,
-            bs_lambda: 2.0,
+            bs_lambda: 10.0,
             hinf_w1: 1.0,
             hinf_w2: 20.0,
             hinf_w3: 50.0,
