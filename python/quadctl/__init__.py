@@ -11,7 +11,7 @@ Start with::
 
 from __future__ import annotations
 
-from . import dynamics
+from . import batch, dynamics, metrics, plot
 from ._core import __version__
 from .controller import Controller
 from .errors import InternalError, ParameterError, QuadctlError, ScenarioError
@@ -42,7 +42,10 @@ __all__ = [
     "ScenarioError",
     "SimResult",
     "Waypoints",
+    "batch",
     "dynamics",
+    "metrics",
+    "plot",
     "load_scenario",
     "sample_reference",
     "scenario",

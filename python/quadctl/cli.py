@@ -63,7 +63,7 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
-    reproduce(Path(args.out), progress=not args.quiet)
+    reproduce(Path(args.out), progress=not args.quiet, doc=Path(args.update_doc) if args.update_doc else None)
     return 0
 
 
@@ -95,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="regenerate the paper's simulation section (figures, tables, report)")
     rep.add_argument("--out", default="reproduction", help="output folder (default ./reproduction)")
     rep.add_argument("--quiet", action="store_true", help="no progress output")
+    rep.add_argument("--update-doc", metavar="MD", help="also refresh the generated block of this Markdown file")
     rep.set_defaults(func=_cmd_reproduce)
 
     sw = sub.add_parser("sweep", help="Monte Carlo sweep of a scenario")

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import ModuleType
 
@@ -44,6 +44,7 @@ __all__ = [
     "position_errors",
     "position_tracking",
     "save_figures",
+    "error_distributions",
 ]
 
 Results = SimResult | Sequence[SimResult]
@@ -394,3 +395,35 @@ def save_figures(
             _pyplot().close(fig)
         paths.append(path)
     return paths
+
+
+def error_distributions(
+    batches: Mapping[str, object],
+    metrics: Sequence[str] = ("pos_rms_total", "pos_max_after_transient_total", "steady_state_pos_total"),
+    title: str | None = None,
+) -> Figure:
+    """Distributions of metrics over the flights of Monte Carlo sweeps, one box per controller
+    (``batches`` maps a label to a :class:`quadctl.batch.BatchResult`); flights that did not
+    complete are left out and counted in the legend."""
+    from .metrics import METRIC_UNITS
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 4.0), squeeze=False)
+    labels = list(batches)
+    for ax, key in zip(axes[0], metrics, strict=True):
+        data, ticks = [], []
+        for label in labels:
+            table = batches[label].table  # type: ignore[attr-defined]
+            ok = table["status"] == "completed"
+            data.append(table[key][ok])
+            ticks.append(f"{label}\n({int((~ok).sum())} failed)" if (~ok).any() else label)
+        ax.boxplot(data, showfliers=True)
+        ax.set_xticks(range(1, len(labels) + 1), ticks)
+        base = key.removesuffix("_total")
+        ax.set_ylabel(f"{key.replace('_', ' ')} [{METRIC_UNITS.get(base, METRIC_UNITS.get(key, ''))}]")
+        ax.set_yscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+    n = max(len(b.table["index"]) for b in batches.values())  # type: ignore[attr-defined]
+    fig.suptitle(title or f"error distributions over {n} flights")
+    fig.tight_layout()
+    return fig

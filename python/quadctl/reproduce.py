@@ -8,6 +8,7 @@ current.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -247,9 +248,24 @@ def report_markdown(flights: dict[str, list[SimResult]], sign_like: SimResult, f
     return "\n".join(lines)
 
 
-def reproduce(out: Path, progress: bool = True) -> Path:
+BEGIN, END = "<!-- report:begin -->", "<!-- report:end -->"
+
+
+def update_doc(doc: Path, report: str) -> None:
+    """Put ``report`` between the markers ``<!-- report:begin -->`` and ``<!-- report:end -->``
+    of ``doc`` (the hand-written text around them stays)."""
+    text = doc.read_text() if doc.exists() else f"{BEGIN}\n{END}\n"
+    if BEGIN not in text or END not in text:
+        raise ValueError(f"{doc} has no {BEGIN} ... {END} block")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    doc.write_text(f"{head}{BEGIN}\n{report.strip()}\n{END}{tail}")
+
+
+def reproduce(out: Path, progress: bool = True, doc: Path | None = None) -> Path:
     """Run everything; write ``out/report.md``, ``out/figures/*.png``, ``out/data/*.npz|json``.
-    Prints the metrics tables; returns the report's path."""
+    Prints the metrics tables; returns the report's path. With ``doc``, also refresh the
+    generated block of that Markdown file (figure links relative to it)."""
     from . import plot
 
     say = _progress(progress)
@@ -275,6 +291,9 @@ def reproduce(out: Path, progress: bool = True) -> Path:
     report = out / "report.md"
     text = report_markdown(flights, sign_like)
     report.write_text(text)
+    if doc is not None:
+        rel = os.path.relpath(figures, Path(doc).parent)
+        update_doc(Path(doc), report_markdown(flights, sign_like, figure_dir=Path(rel).as_posix()))
     print(text)
     say(f"wrote {report} and the figures in {figures} in {time.perf_counter() - t0:.1f} s")
     return report

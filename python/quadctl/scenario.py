@@ -226,5 +226,15 @@ class Scenario:
         """
         for key in ("params", "gains"):
             if isinstance(changes.get(key), dict):
-                changes[key] = dataclasses.replace(getattr(self, key), **changes[key])  # type: ignore[arg-type]
+                current = getattr(self, key)
+                _check_fields(type(current), changes[key])  # type: ignore[arg-type]
+                changes[key] = dataclasses.replace(current, **changes[key])  # type: ignore[arg-type]
+        _check_fields(Scenario, changes)
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+
+
+def _check_fields(cls: type, changes: dict[str, object]) -> None:
+    names = {f.name for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(changes) - names)
+    if unknown:
+        raise ParameterError(f"{cls.__name__} has no field {unknown[0]!r}; fields: {', '.join(sorted(names))}")

@@ -1,0 +1,81 @@
+"""``quadctl sweep``: a Monte Carlo sweep from the command line, resumable, with a summary plot."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ParameterError
+
+__all__ = ["parse_vary", "run_sweep", "SUMMARY_METRICS"]
+
+SUMMARY_METRICS = ("pos_rms_total", "pos_max_after_transient_total", "steady_state_pos_total", "att_rms_total")
+
+
+def parse_vary(items: list[str]) -> dict[str, Any]:
+    """``NAME=KIND:ARGS`` to a ``vary`` mapping: ``params.m=uniform:0.6:0.9``,
+    ``params.ixx=normal:0.004:0.0004``, ``gains.kv=choice:10,15,20``, ``gains.kv=12``."""
+    vary: dict[str, Any] = {}
+    for item in items:
+        name, sep, spec = item.partition("=")
+        if not sep or not name or not spec:
+            raise ParameterError(f"--vary {item!r}: expected NAME=KIND:ARGS, e.g. params.m=uniform:0.6:0.9")
+        kind, _, args = spec.partition(":")
+        try:
+            if not args:
+                vary[name] = float(kind)
+            elif kind == "choice":
+                vary[name] = ("choice", [float(v) for v in args.split(",")])
+            else:
+                vary[name] = (kind, *(float(v) for v in args.split(":")))
+        except ValueError:
+            raise ParameterError(f"--vary {item!r}: the arguments must be numbers") from None
+    return vary
+
+
+def _summary(table: dict[str, np.ndarray], key: str) -> str:
+    v = table[key][table["status"] == "completed"]
+    if len(v) == 0:
+        return f"{key:34s} (no completed flight)"
+    q = np.percentile(v, [50, 95])
+    return f"{key:34s} median {q[0]:.4g}  p95 {q[1]:.4g}  max {v.max():.4g}"
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    from . import batch, plot
+    from .cli import resolve_scenario
+
+    scenario = resolve_scenario(args.scenario)
+    vary = parse_vary(args.vary)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = {}
+    for controller in args.controller or ["rbfnn-intsmc"]:
+        r = batch.monte_carlo(
+            scenario,
+            args.n,
+            vary=vary,
+            seed=args.seed,
+            workers=args.workers,
+            controller=controller,
+            out_dir=out / "chunks" / controller,
+            progress=True,
+        )
+        r.to_csv(out / f"{scenario.name}_{controller}.csv")
+        results[controller] = r
+        failed = len(r.failed)
+        print(f"\n{controller}: {len(r)} flights, {failed} did not complete")
+        for key in SUMMARY_METRICS:
+            print("  " + _summary(r.table, key))
+        if failed:
+            first = int(r.failed[0])
+            print(f"  e.g. run {first}: {r.table['message'][first]}")
+    fig = plot.error_distributions(results, SUMMARY_METRICS, title=f"{scenario.name}: {args.n} flights")
+    path = out / f"{scenario.name}_summary.png"
+    fig.savefig(path, dpi=120)
+    plot._pyplot().close(fig)
+    print(f"\nwrote the tables and {path}")
+    return 0

@@ -1,0 +1,63 @@
+"""The ``quadctl`` command line: what it writes and what it prints, and its errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from quadctl.cli import main
+
+
+def test_run_writes_arrays_metrics_and_figures(tmp_path, capsys):
+    code = main(
+        ["run", "paper-4.1", "--controller", "rbfnn-intsmc", "--controller", "pd-intsmc", "--out", str(tmp_path)]
+    )
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "rbfnn-intsmc" in printed and "pd-intsmc" in printed
+    for c in ("rbfnn-intsmc", "pd-intsmc"):
+        data = np.load(tmp_path / f"paper-4.1_{c}.npz")
+        assert data["state"].shape == (40001, 12) and data["control"].shape == (40001, 4)
+        doc = json.loads((tmp_path / f"paper-4.1_{c}.json").read_text())
+        assert doc["status"] == "completed" and doc["controller"] == c
+        assert doc["metrics"]["pos_rms_total"] > 0
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert len(pngs) == 5 and all(p.startswith("paper-4.1_") for p in pngs)
+
+
+def test_run_a_users_file_with_the_reference_backend(tmp_path):
+    import quadctl
+    from quadctl.scenario_files import scenario_to_toml
+
+    s = quadctl.scenario("paper-4.3").replace(name="mine", duration=1.0, disturbances=quadctl.Disturbances())
+    path = tmp_path / "mine.toml"
+    path.write_text(scenario_to_toml(s))
+    assert main(["run", str(path), "--backend", "reference", "--out", str(tmp_path / "out")]) == 0
+    doc = json.loads((tmp_path / "out" / "mine_rbfnn-intsmc.json").read_text())
+    assert doc["backend"] == "reference" and doc["status"] == "completed"
+
+
+def test_scenarios_lists_what_ships(capsys):
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    assert [line.split()[0] for line in out.splitlines()] == ["paper-4.1", "paper-4.2", "paper-4.3"]
+
+
+def test_errors_are_messages_not_tracebacks(tmp_path, capsys):
+    assert main(["run", "paper-9.9", "--out", str(tmp_path)]) == 2
+    assert "quadctl: error:" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\nduration = -1\n')
+    assert main(["run", str(bad), "--out", str(tmp_path)]) == 2
+    assert "bad.toml" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["run", "paper-4.1", "--controller", "lqr"])
+
+
+def test_the_installed_command_runs():
+    out = subprocess.run([sys.executable, "-m", "quadctl", "scenarios"], capture_output=True, text=True, check=True)
+    assert "paper-4.2" in out.stdout
