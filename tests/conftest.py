@@ -1,4 +1,4 @@
-"""Shared fixtures: flights that several test modules compare are flown once per session."""
+"""Shared fixtures: flights that several test modules compare are flown once per test run."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import quadctl
 
 @functools.cache
 def flight(scenario: str, controller: str, backend: str = "rust") -> quadctl.SimResult:
-    """A shipped scenario flown once per test session (results are read-only by convention)."""
+    """A shipped scenario flown once per test run (results are read-only by convention)."""
     return quadctl.simulate(quadctl.scenario(scenario), controller=controller, backend=backend)
 
 

@@ -36,7 +36,7 @@ def test_reproduce_writes_every_file(tmp_path, capsys):
 def test_every_claim_holds(flights):
     examples, sign_like = flights
     results = rep.claims(examples, sign_like)
-    assert len(results) == 7
+    assert len(results) == 8
     assert [claim for claim, _, holds in results if not holds] == []
 
 

@@ -15,12 +15,23 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from .io import save_arrays, save_metrics
 from .result import SimResult
 from .scenario_files import builtin_scenario
 from .simulate import simulate
 
-__all__ = ["EXAMPLES", "Example", "fly_examples", "fly_sign_like", "report_markdown", "claims", "reproduce"]
+__all__ = [
+    "EXAMPLES",
+    "Example",
+    "fly_examples",
+    "fly_sign_like",
+    "initial_convergence",
+    "report_markdown",
+    "claims",
+    "reproduce",
+]
 
 
 @dataclass(frozen=True)
@@ -137,6 +148,22 @@ def _recovery_table(results: list[SimResult]) -> list[str]:
     return rows
 
 
+def initial_convergence(result: SimResult, band: float = 0.05) -> float:
+    """Time (s) from which the position error stays inside ``band`` (m) until the first
+    disturbance onset (or the end): how fast the controller reaches the reference from the
+    initial state. Needs the recorded arrays."""
+    onsets = [x["onset"] for x in result.metrics["recovery"]]
+    end = min(onsets) if onsets else float("inf")
+    e = np.linalg.norm(result.position_error, axis=1)
+    window = result.t < end
+    outside = np.flatnonzero(~(e[window] <= band))
+    if len(outside) == 0:
+        return 0.0
+    if outside[-1] + 1 >= window.sum():
+        return float("inf")
+    return float(result.t[outside[-1] + 1])
+
+
 def _recovery(result: SimResult) -> dict[str, float | None]:
     return {x["channel"]: x["recovery_time"] for x in result.metrics["recovery"]}
 
@@ -165,7 +192,15 @@ def claims(flights: dict[str, list[SimResult]], sign_like: SimResult) -> list[tu
     rec_nn3 = _recovery(by["paper-4.3", "rbfnn-intsmc"])
     rec_ib3 = _recovery(by["paper-4.3", "intbs-nlhinf"])
     worst_nn1 = max((v for v in rec_nn1.values() if v is not None), default=float("nan"))
+    conv_nn1 = initial_convergence(by["paper-4.1", "rbfnn-intsmc"])
+    conv_pd1 = initial_convergence(by["paper-4.1", "pd-intsmc"])
     out = [
+        (
+            "4.1: starting far from the reference, the proposed controller reaches it faster than PD/IntSMC",
+            f"from an initial error of {np.linalg.norm(by['paper-4.1', 'rbfnn-intsmc'].position_error[0]):.2f} m, "
+            f"inside 5 cm for good after {conv_nn1:.2f} s (PD/IntSMC: {conv_pd1:.2f} s)",
+            conv_nn1 < conv_pd1,
+        ),
         (
             "4.1: the proposed controller follows the reference with null steady-state error "
             "under sustained disturbances and uncertainty",
