@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 
 use crate::controller::{Controller, Diagnostics};
 use crate::disturbance::Disturbances;
-use crate::dynamics::{state_derivative, External, State};
+use crate::dynamics::{External, HeldInput, State};
 use crate::error::{finite, positive, CoreError};
 use crate::integrator::rk4_substeps;
 use crate::math::round;
@@ -35,6 +35,7 @@ pub struct Flight {
 impl Flight {
     pub fn validate(&self) -> Result<Self, CoreError> {
         self.params.validate()?;
+        self.trajectory.validate()?;
         self.disturbances.validate()?;
         positive("rate_hz", self.rate_hz)?;
         positive("duration", self.duration)?;
@@ -111,7 +112,8 @@ impl Flight {
             uncertainty: self.uncertainty,
         };
         let p = self.params;
-        let mut f = |t: f64, x: &State| state_derivative(t, x, u, &p, &ext);
+        let held = HeldInput::new(u, &p, &ext);
+        let mut f = held.rhs(&p);
         rk4_substeps(&mut f, k as f64 * h, s, h, self.substeps)
     }
 }
@@ -133,6 +135,14 @@ pub const ENVELOPE: [f64; 12] = [
 
 /// The first state component outside the envelope, if any.
 pub fn check_envelope(s: &State) -> Option<Violation> {
+    let s = s.as_slice();
+    // The common case in one pass: `|v| <= bound` is false for NaN and infinities too.
+    if s.iter()
+        .zip(ENVELOPE.iter())
+        .all(|(v, bound)| v.abs() <= *bound)
+    {
+        return None;
+    }
     for (i, (&v, &bound)) in s.iter().zip(ENVELOPE.iter()).enumerate() {
         if !v.is_finite() {
             return Some(Violation {
@@ -386,5 +396,19 @@ mod tests {
             ..paper_4_1()
         };
         assert_eq!(bad.validate().unwrap_err().field(), "substeps");
+        let mut harmonic = crate::trajectory::Harmonic::paper_4_1();
+        harmonic.omega = f64::NAN;
+        let bad = Flight {
+            trajectory: AnyTrajectory::Harmonic(harmonic),
+            ..paper_4_1()
+        };
+        assert_eq!(bad.validate().unwrap_err().field(), "trajectory.omega");
+        harmonic = crate::trajectory::Harmonic::paper_4_1();
+        harmonic.z.rate = f64::INFINITY;
+        let bad = Flight {
+            trajectory: AnyTrajectory::Harmonic(harmonic),
+            ..paper_4_1()
+        };
+        assert_eq!(bad.validate().unwrap_err().field(), "trajectory.axis");
     }
 }

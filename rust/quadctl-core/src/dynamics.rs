@@ -3,7 +3,7 @@
 
 use nalgebra::{Matrix3, SVector, Vector3};
 
-use crate::math::{cos, sin};
+use crate::math::{sin, sincos};
 use crate::params::QuadParams;
 
 /// The 12-state `[x, y, z, phi, theta, psi, xd, yd, zd, phid, thetad, psid]`.
@@ -30,19 +30,141 @@ pub fn attitude_rate(s: &State) -> Vector3<f64> {
     Vector3::new(s[9], s[10], s[11])
 }
 
+/// Sines and cosines of the Euler angles `eta = [phi, theta, psi]`, computed once (one
+/// `sincos` per angle) and shared by everything that needs them: `R e3` (eq. 2), `M` (eq. 10)
+/// and `C` (eq. 9). The fields are named as in docs/algorithm.md (`S. = sin`, `C. = cos`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EulerTrig {
+    /// `sin(phi)`.
+    pub sf: f64,
+    /// `cos(phi)`.
+    pub cf: f64,
+    /// `sin(theta)`.
+    pub st: f64,
+    /// `cos(theta)`.
+    pub ct: f64,
+    /// `sin(psi)`.
+    pub sp: f64,
+    /// `cos(psi)`.
+    pub cp: f64,
+}
+
+impl EulerTrig {
+    /// The sines and cosines of `eta`.
+    #[inline]
+    pub fn new(eta: &Vector3<f64>) -> Self {
+        let (sf, cf) = sincos(eta[0]);
+        let (st, ct) = sincos(eta[1]);
+        let (sp, cp) = sincos(eta[2]);
+        Self {
+            sf,
+            cf,
+            st,
+            ct,
+            sp,
+            cp,
+        }
+    }
+
+    /// The third column of `R_BE` (eq. 2): the thrust direction in the earth frame.
+    #[inline]
+    pub fn thrust_direction(&self) -> Vector3<f64> {
+        let Self {
+            sf,
+            cf,
+            st,
+            ct,
+            sp,
+            cp,
+        } = *self;
+        Vector3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf)
+    }
+
+    /// The inertia matrix `M(eta)` of eq. (10) (`W^T I W`); see [`mass_matrix`].
+    #[inline]
+    pub fn mass_matrix(&self, p: &QuadParams) -> Matrix3<f64> {
+        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
+        let m13 = -p.ixx * st;
+        let m22 = p.iyy * cf * cf + p.izz * sf * sf;
+        let m23 = (p.iyy - p.izz) * cf * sf * ct;
+        let m33 = p.ixx * st * st + p.iyy * sf * sf * ct * ct + p.izz * cf * cf * ct * ct;
+        Matrix3::new(p.ixx, 0.0, m13, 0.0, m22, m23, m13, m23, m33)
+    }
+
+    /// The Coriolis matrix `C(eta, eta_d)` of eq. (9); see [`coriolis_matrix`].
+    #[inline]
+    pub fn coriolis_matrix(&self, eta_d: &Vector3<f64>, p: &QuadParams) -> Matrix3<f64> {
+        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
+        let (fd, td, pd) = (eta_d[0], eta_d[1], eta_d[2]);
+        let (ixx, iyy, izz) = (p.ixx, p.iyy, p.izz);
+        let (sf2, cf2, ct2) = (sf * sf, cf * cf, ct * ct);
+
+        let c12 = (iyy - izz) * (td * cf * sf + pd * sf2 * ct) + (izz - iyy) * pd * cf2 * ct
+            - ixx * pd * ct;
+        let c13 = (izz - iyy) * pd * cf * sf * ct2;
+        let c21 = (izz - iyy) * (td * cf * sf + pd * sf2 * ct)
+            + (iyy - izz) * pd * cf2 * ct
+            + ixx * pd * ct;
+        let c22 = (izz - iyy) * fd * cf * sf;
+        let c23 = -ixx * pd * st * ct + iyy * pd * sf2 * st * ct + izz * pd * cf2 * st * ct;
+        let c31 = (iyy - izz) * pd * ct2 * sf * cf - ixx * td * ct;
+        let c32 = (izz - iyy) * (td * cf * sf * st + fd * sf2 * ct)
+            + (iyy - izz) * fd * cf2 * ct
+            + ixx * pd * st * ct
+            - iyy * pd * sf2 * st * ct
+            - izz * pd * cf2 * st * ct;
+        let c33 =
+            (iyy - izz) * fd * cf * sf * ct2 - iyy * td * sf2 * ct * st - izz * td * cf2 * ct * st
+                + ixx * td * ct * st;
+        Matrix3::new(0.0, c12, c13, c21, c22, c23, c31, c32, c33)
+    }
+
+    /// The Coriolis vector `C(eta, eta_d) eta_d`: all that the plant (eq. 26) and the IntSMC
+    /// law (eq. 32) need of `C`. It is [`coriolis_matrix`](Self::coriolis_matrix) times
+    /// `eta_d`, multiplied out and collected, which takes half the arithmetic. With
+    /// `a = Iyy - Izz`, `P = cphi sphi`, `D = cphi^2 - sphi^2`,
+    /// `K = Ixx - Iyy sphi^2 - Izz cphi^2` and `C12 = a P thetad - (a D + Ixx) ctheta psid`
+    /// (`C21 = -C12`):
+    ///
+    /// ```text
+    /// (C eta_d)_1 = C12 thetad - a P ctheta^2 psid^2
+    /// (C eta_d)_2 = -C12 phid - a P phid thetad - K stheta ctheta psid^2
+    /// (C eta_d)_3 = ctheta phid ((a D - Ixx) thetad + 2 a P ctheta psid)
+    ///               + stheta thetad (2 K ctheta psid - a P thetad)
+    /// ```
+    #[inline]
+    pub fn coriolis_vector(&self, eta_d: &Vector3<f64>, p: &QuadParams) -> Vector3<f64> {
+        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
+        let (fd, td, pd) = (eta_d[0], eta_d[1], eta_d[2]);
+        let a = p.iyy - p.izz;
+        let pp = cf * sf;
+        let d = cf * cf - sf * sf;
+        let k = p.ixx - p.iyy * sf * sf - p.izz * cf * cf;
+        let c12 = a * pp * td - (a * d + p.ixx) * ct * pd;
+        Vector3::new(
+            c12 * td - a * pp * ct * ct * pd * pd,
+            -c12 * fd - a * pp * fd * td - k * st * ct * pd * pd,
+            ct * fd * ((a * d - p.ixx) * td + 2.0 * a * pp * ct * pd)
+                + st * td * (2.0 * k * ct * pd - a * pp * td),
+        )
+    }
+}
+
 /// The third column of `R_BE` (eq. 2): the thrust direction in the earth frame.
 pub fn thrust_direction(eta: &Vector3<f64>) -> Vector3<f64> {
-    let (sf, cf) = (sin(eta[0]), cos(eta[0]));
-    let (st, ct) = (sin(eta[1]), cos(eta[1]));
-    let (sp, cp) = (sin(eta[2]), cos(eta[2]));
-    Vector3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf)
+    EulerTrig::new(eta).thrust_direction()
 }
 
 /// The full rotation `R_BE` of eq. (2).
 pub fn rotation_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = (sin(eta[0]), cos(eta[0]));
-    let (st, ct) = (sin(eta[1]), cos(eta[1]));
-    let (sp, cp) = (sin(eta[2]), cos(eta[2]));
+    let EulerTrig {
+        sf,
+        cf,
+        st,
+        ct,
+        sp,
+        cp,
+    } = EulerTrig::new(eta);
     Matrix3::new(
         cp * ct,
         cp * st * sf - sp * cf,
@@ -59,47 +181,28 @@ pub fn rotation_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
 /// The inertia matrix `M(eta)` of eq. (10) (`W^T I W`), symmetric positive definite away from
 /// `theta = +-pi/2`.
 pub fn mass_matrix(eta: &Vector3<f64>, p: &QuadParams) -> Matrix3<f64> {
-    let (sf, cf) = (sin(eta[0]), cos(eta[0]));
-    let (st, ct) = (sin(eta[1]), cos(eta[1]));
-    let m13 = -p.ixx * st;
-    let m22 = p.iyy * cf * cf + p.izz * sf * sf;
-    let m23 = (p.iyy - p.izz) * cf * sf * ct;
-    let m33 = p.ixx * st * st + p.iyy * sf * sf * ct * ct + p.izz * cf * cf * ct * ct;
-    Matrix3::new(p.ixx, 0.0, m13, 0.0, m22, m23, m13, m23, m33)
+    EulerTrig::new(eta).mass_matrix(p)
 }
 
 /// The Coriolis matrix `C(eta, eta_d)` of eq. (9), in the form of `paper-notes.md`.
 /// It satisfies `Mdot - 2C` skew-symmetric and `C eta_d = Mdot eta_d - 1/2 grad(eta_d^T M eta_d)`.
 pub fn coriolis_matrix(eta: &Vector3<f64>, eta_d: &Vector3<f64>, p: &QuadParams) -> Matrix3<f64> {
-    let (sf, cf) = (sin(eta[0]), cos(eta[0]));
-    let (st, ct) = (sin(eta[1]), cos(eta[1]));
-    let (fd, td, pd) = (eta_d[0], eta_d[1], eta_d[2]);
-    let (ixx, iyy, izz) = (p.ixx, p.iyy, p.izz);
-    let (sf2, cf2, ct2) = (sf * sf, cf * cf, ct * ct);
-
-    let c12 =
-        (iyy - izz) * (td * cf * sf + pd * sf2 * ct) + (izz - iyy) * pd * cf2 * ct - ixx * pd * ct;
-    let c13 = (izz - iyy) * pd * cf * sf * ct2;
-    let c21 =
-        (izz - iyy) * (td * cf * sf + pd * sf2 * ct) + (iyy - izz) * pd * cf2 * ct + ixx * pd * ct;
-    let c22 = (izz - iyy) * fd * cf * sf;
-    let c23 = -ixx * pd * st * ct + iyy * pd * sf2 * st * ct + izz * pd * cf2 * st * ct;
-    let c31 = (iyy - izz) * pd * ct2 * sf * cf - ixx * td * ct;
-    let c32 = (izz - iyy) * (td * cf * sf * st + fd * sf2 * ct)
-        + (iyy - izz) * fd * cf2 * ct
-        + ixx * pd * st * ct
-        - iyy * pd * sf2 * st * ct
-        - izz * pd * cf2 * st * ct;
-    let c33 =
-        (iyy - izz) * fd * cf * sf * ct2 - iyy * td * sf2 * ct * st - izz * td * cf2 * ct * st
-            + ixx * td * ct * st;
-    Matrix3::new(0.0, c12, c13, c21, c22, c23, c31, c32, c33)
+    EulerTrig::new(eta).coriolis_matrix(eta_d, p)
 }
 
 /// The model uncertainty of Example 4.1, `Delta_i = xi_i + xi_d_i + sin t` (m/s^2).
 pub fn uncertainty(t: f64, s: &State) -> Vector3<f64> {
-    let st = sin(t);
-    Vector3::new(s[0] + s[6] + st, s[1] + s[7] + st, s[2] + s[8] + st)
+    uncertainty_from_sine(sin(t), s)
+}
+
+/// [`uncertainty`] from `sin t`.
+#[inline]
+fn uncertainty_from_sine(sin_t: f64, s: &State) -> Vector3<f64> {
+    Vector3::new(
+        s[0] + s[6] + sin_t,
+        s[1] + s[7] + sin_t,
+        s[2] + s[8] + sin_t,
+    )
 }
 
 /// What acts on the vehicle besides its own control over one integration step.
@@ -117,36 +220,111 @@ pub struct External {
 /// `eta_dd = M^-1 (tau - C eta_d - D_eta)` (eq. 26). `u = [T, tau1, tau2, tau3]`.
 ///
 /// Returns a non-finite derivative if `M` is singular (`theta = +-pi/2`); the closed loop's
-/// envelope stops a flight well before that.
+/// envelope stops a flight well before that. An integrator that evaluates many stages under
+/// the same `u` and `ext` should build the [`HeldInput`] once instead.
 pub fn state_derivative(t: f64, s: &State, u: &[f64; 4], p: &QuadParams, ext: &External) -> State {
-    let eta = attitude(s);
-    let eta_d = attitude_rate(s);
-    let mut acc = thrust_direction(&eta) * (u[0] / p.m) - ext.force / p.m;
-    acc[2] -= p.g;
-    if ext.uncertainty {
-        acc -= uncertainty(t, s);
-    }
-    let m = mass_matrix(&eta, p);
-    let c = coriolis_matrix(&eta, &eta_d, p);
-    let rhs = Vector3::new(u[1], u[2], u[3]) - c * eta_d - ext.torque;
-    let eta_dd = solve3(&m, &rhs);
-    State::from_column_slice(&[
-        s[6], s[7], s[8], s[9], s[10], s[11], acc[0], acc[1], acc[2], eta_dd[0], eta_dd[1],
-        eta_dd[2],
-    ])
+    HeldInput::new(u, p, ext).state_derivative(t, s, p)
 }
 
-/// Solve `M x = r` for a symmetric positive definite 3x3 `M` by Cholesky; NaN if it is not.
-pub fn solve3(m: &Matrix3<f64>, r: &Vector3<f64>) -> Vector3<f64> {
-    match m.cholesky() {
-        Some(ch) => ch.solve(r),
-        None => Vector3::repeat(f64::NAN),
+/// The control and the disturbances as the plant sees them over one control period (they are
+/// held constant: docs/algorithm.md 5), with the divisions by the mass done once for all the
+/// RK4 stages of the period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldInput {
+    /// `T / m` (m/s^2).
+    thrust_per_mass: f64,
+    /// `D_xi / m` (m/s^2).
+    force_per_mass: Vector3<f64>,
+    /// `tau = [tau1, tau2, tau3]` (N m).
+    torque: Vector3<f64>,
+    /// `D_eta` (N m).
+    disturbance_torque: Vector3<f64>,
+    uncertainty: bool,
+}
+
+impl HeldInput {
+    /// Control `u = [T, tau1, tau2, tau3]` and what else acts (`ext`) on vehicle `p`.
+    pub fn new(u: &[f64; 4], p: &QuadParams, ext: &External) -> Self {
+        Self {
+            thrust_per_mass: u[0] / p.m,
+            force_per_mass: ext.force / p.m,
+            torque: Vector3::new(u[1], u[2], u[3]),
+            disturbance_torque: ext.torque,
+            uncertainty: ext.uncertainty,
+        }
     }
+
+    /// [`state_derivative`] under this input at time `t`.
+    pub fn state_derivative(&self, t: f64, s: &State, p: &QuadParams) -> State {
+        let sin_t = if self.uncertainty { sin(t) } else { 0.0 };
+        self.derivative_with_sine(sin_t, s, p)
+    }
+
+    /// The right-hand side `f(t, s)` for an integrator. It remembers `sin t` of the
+    /// uncertainty for the last stage time, since RK4 evaluates the middle of every step
+    /// twice (`k2`, `k3`).
+    pub fn rhs<'a>(&'a self, p: &'a QuadParams) -> impl FnMut(f64, &State) -> State + 'a {
+        let mut last = (f64::NAN, 0.0);
+        move |t: f64, s: &State| {
+            if self.uncertainty && t != last.0 {
+                last = (t, sin(t));
+            }
+            self.derivative_with_sine(last.1, s, p)
+        }
+    }
+
+    /// The derivative given `sin t` (used only by the uncertainty). The sines and cosines of
+    /// the attitude are computed once ([`EulerTrig`]) for `R e3`, `M` and `C`.
+    fn derivative_with_sine(&self, sin_t: f64, s: &State, p: &QuadParams) -> State {
+        let eta = attitude(s);
+        let eta_d = attitude_rate(s);
+        let trig = EulerTrig::new(&eta);
+        let mut acc = trig.thrust_direction() * self.thrust_per_mass - self.force_per_mass;
+        acc[2] -= p.g;
+        if self.uncertainty {
+            acc -= uncertainty_from_sine(sin_t, s);
+        }
+        let m = trig.mass_matrix(p);
+        let rhs = self.torque - trig.coriolis_vector(&eta_d, p) - self.disturbance_torque;
+        let eta_dd = solve3(&m, &rhs);
+        State::from_column_slice(&[
+            s[6], s[7], s[8], s[9], s[10], s[11], acc[0], acc[1], acc[2], eta_dd[0], eta_dd[1],
+            eta_dd[2],
+        ])
+    }
+}
+
+/// Solve `M x = r` for a symmetric positive definite 3x3 `M` in closed form,
+/// `x = adj(M) r / det(M)`, from the six cofactors of the symmetric matrix (its upper triangle
+/// is read) and one division. NaN if `M` is not positive definite: by Sylvester's criterion
+/// its leading principal minors `m11`, `m11 m22 - m12^2` and `det M` must all be positive.
+pub fn solve3(m: &Matrix3<f64>, r: &Vector3<f64>) -> Vector3<f64> {
+    let (m11, m12, m13) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
+    let (m22, m23, m33) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
+    // Cofactors; the adjugate of a symmetric matrix is symmetric.
+    let a11 = m22 * m33 - m23 * m23;
+    let a12 = m13 * m23 - m12 * m33;
+    let a13 = m12 * m23 - m13 * m22;
+    let a22 = m11 * m33 - m13 * m13;
+    let a23 = m12 * m13 - m11 * m23;
+    let a33 = m11 * m22 - m12 * m12;
+    let det = m11 * a11 + m12 * a12 + m13 * a13;
+    // Written so that NaN entries also fail the test.
+    if !(m11 > 0.0 && a33 > 0.0 && det > 0.0) {
+        return Vector3::repeat(f64::NAN);
+    }
+    let inv_det = 1.0 / det;
+    Vector3::new(
+        (a11 * r[0] + a12 * r[1] + a13 * r[2]) * inv_det,
+        (a12 * r[0] + a22 * r[1] + a23 * r[2]) * inv_det,
+        (a13 * r[0] + a23 * r[1] + a33 * r[2]) * inv_det,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::cos;
 
     /// A small deterministic generator for test states (not the noise generator).
     pub(crate) struct Lcg(u64);
@@ -247,6 +425,114 @@ mod tests {
                 "C eta_d off by {:e}",
                 (c - christoffel).abs().max()
             );
+        }
+    }
+
+    #[test]
+    fn sincos_is_bit_identical_to_sin_and_cos() {
+        let mut rng = Lcg(4);
+        let special = [
+            0.0, -0.0, 1e-300, 1e-9, 2e-8, -3e-8, 0.785, 0.786, 2.4, -3.9, 40.0, 1e6,
+        ];
+        let random = (0..2000).map(|_| rng.next(-60.0, 60.0));
+        for x in special.into_iter().chain(random) {
+            let (s, c) = sincos(x);
+            assert_eq!(
+                (s.to_bits(), c.to_bits()),
+                (sin(x).to_bits(), cos(x).to_bits()),
+                "{x}"
+            );
+        }
+    }
+
+    #[test]
+    fn closed_form_solve_matches_cholesky() {
+        let p = params();
+        let mut rng = Lcg(5);
+        for _ in 0..500 {
+            let eta = Vector3::new(
+                rng.next(-1.5, 1.5),
+                rng.next(-1.5, 1.5),
+                rng.next(-3.0, 3.0),
+            );
+            let r = Vector3::new(
+                rng.next(-1.0, 1.0),
+                rng.next(-1.0, 1.0),
+                rng.next(-1.0, 1.0),
+            );
+            let m = mass_matrix(&eta, &p);
+            let x = solve3(&m, &r);
+            let expected = m.cholesky().unwrap().solve(&r);
+            let scale = expected.abs().max();
+            assert!(
+                (x - expected).abs().max() < 1e-13 * scale,
+                "{x} vs {expected}"
+            );
+            // Residuals of both are a few 1e-14 up to theta = 1.5 rad (cond(M) up to ~650).
+            assert!((m * x - r).abs().max() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn solve_rejects_what_is_not_positive_definite() {
+        let r = Vector3::new(1.0, 2.0, 3.0);
+        let indefinite = Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
+        let singular = Matrix3::new(1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+        let mut nan = Matrix3::identity();
+        nan[(2, 2)] = f64::NAN;
+        for m in [indefinite, singular, nan, -Matrix3::identity()] {
+            assert!(solve3(&m, &r).iter().all(|v| v.is_nan()), "{m}");
+        }
+        assert_eq!(solve3(&Matrix3::identity(), &r), r);
+    }
+
+    #[test]
+    fn coriolis_vector_is_the_matrix_times_the_rates() {
+        let p = params();
+        let mut rng = Lcg(6);
+        for _ in 0..500 {
+            let eta = Vector3::new(
+                rng.next(-1.5, 1.5),
+                rng.next(-1.5, 1.5),
+                rng.next(-3.0, 3.0),
+            );
+            let eta_d = Vector3::new(
+                rng.next(-5.0, 5.0),
+                rng.next(-5.0, 5.0),
+                rng.next(-5.0, 5.0),
+            );
+            let trig = EulerTrig::new(&eta);
+            let expected = coriolis_matrix(&eta, &eta_d, &p) * eta_d;
+            let v = trig.coriolis_vector(&eta_d, &p);
+            // Rounding only: relative to the size of the terms (|C| |eta_d| ~ I |eta_d|^2).
+            let scale = p.izz * eta_d.norm_squared();
+            assert!(
+                (v - expected).abs().max() < 1e-14 * scale,
+                "{v} vs {expected}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_integrator_right_hand_side_is_the_state_derivative() {
+        let p = params();
+        let ext = External {
+            force: Vector3::new(0.5, -1.0, 2.0),
+            torque: Vector3::new(0.1, 0.0, -0.2),
+            uncertainty: true,
+        };
+        let u = [8.0, 0.01, -0.02, 0.005];
+        let held = HeldInput::new(&u, &p, &ext);
+        let mut f = held.rhs(&p);
+        let mut rng = Lcg(7);
+        // Repeated times, as RK4 asks for them, and new ones.
+        for t in [0.0, 0.5, 0.5, 1.0, 1.0, 1.5, 0.25] {
+            let mut s = State::zeros();
+            for v in s.iter_mut() {
+                *v = rng.next(-1.0, 1.0);
+            }
+            let expected = state_derivative(t, &s, &u, &p, &ext);
+            assert_eq!(f(t, &s), expected, "t = {t}");
         }
     }
 

@@ -11,6 +11,12 @@ pub fn sin(x: f64) -> f64 {
 pub fn cos(x: f64) -> f64 {
     libm::cos(x)
 }
+/// `(sin x, cos x)` with one argument reduction; bit-identical to [`sin`] and [`cos`] (the same
+/// kernels), at little more than the cost of one of them.
+#[inline]
+pub fn sincos(x: f64) -> (f64, f64) {
+    libm::sincos(x)
+}
 #[inline]
 pub fn exp(x: f64) -> f64 {
     libm::exp(x)

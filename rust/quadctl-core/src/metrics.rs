@@ -37,21 +37,28 @@ struct ErrorStats {
     sq: [f64; 3],
     abs: [f64; 3],
     max: [f64; 3],
-    max_norm: f64,
+    /// The largest squared norm; the square root is taken once, at the end (`sqrt` is
+    /// correctly rounded and monotonic, so this is the largest norm exactly).
+    max_norm2: f64,
+}
+
+/// `|e|^2`, summed in axis order.
+#[inline]
+fn norm2(e: &[f64; 3]) -> f64 {
+    e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
 }
 
 impl ErrorStats {
+    /// One sample `e` whose squared norm is `norm2`.
     #[inline]
-    fn add(&mut self, e: &[f64; 3]) {
+    fn add(&mut self, e: &[f64; 3], norm2: f64) {
         self.n += 1;
-        let mut norm2 = 0.0;
         for (i, &v) in e.iter().enumerate() {
             self.sq[i] += v * v;
             self.abs[i] += v.abs();
             self.max[i] = self.max[i].max(v.abs());
-            norm2 += v * v;
         }
-        self.max_norm = self.max_norm.max(sqrt(norm2));
+        self.max_norm2 = self.max_norm2.max(norm2);
     }
 
     fn rms(&self) -> [f64; 3] {
@@ -77,7 +84,7 @@ impl ErrorStats {
         if self.n == 0 {
             ([f64::NAN; 3], f64::NAN)
         } else {
-            (self.max, self.max_norm)
+            (self.max, sqrt(self.max_norm2))
         }
     }
 }
@@ -155,8 +162,9 @@ pub struct MetricsRecorder {
     after_att: ErrorStats,
     final_pos: ErrorStats,
     final_att: ErrorStats,
-    last_pos_norm: f64,
-    last_att_norm: f64,
+    /// Squared position and attitude error norms of the last sample.
+    last_pos_norm2: f64,
+    last_att_norm2: f64,
     windows: [Window; 6],
     effort: [f64; 4],
     chatter: [f64; 4],
@@ -203,8 +211,8 @@ impl MetricsRecorder {
             after_att: ErrorStats::default(),
             final_pos: ErrorStats::default(),
             final_att: ErrorStats::default(),
-            last_pos_norm: f64::NAN,
-            last_att_norm: f64::NAN,
+            last_pos_norm2: f64::NAN,
+            last_att_norm2: f64::NAN,
             windows,
             effort: [0.0; 4],
             chatter: [0.0; 4],
@@ -245,8 +253,8 @@ impl MetricsRecorder {
             steady_state_pos_total: self.final_pos.rms_total(),
             steady_state_att: self.final_att.rms(),
             steady_state_att_total: self.final_att.rms_total(),
-            final_pos_error: self.last_pos_norm,
-            final_att_error: self.last_att_norm,
+            final_pos_error: sqrt(self.last_pos_norm2),
+            final_att_error: sqrt(self.last_att_norm2),
             recovery,
             control_effort: [
                 self.effort[0] * h,
@@ -269,20 +277,21 @@ impl Recorder for MetricsRecorder {
         let x = s.state;
         let ep = [r[0] - x[0], r[1] - x[1], r[2] - x[2]];
         let ea = [r[3] - x[3], r[4] - x[4], r[5] - x[5]];
-        self.all_pos.add(&ep);
-        self.all_att.add(&ea);
+        let (ep2, ea2) = (norm2(&ep), norm2(&ea));
+        self.all_pos.add(&ep, ep2);
+        self.all_att.add(&ea, ea2);
         if s.t >= self.cfg.transient {
-            self.after_pos.add(&ep);
-            self.after_att.add(&ea);
+            self.after_pos.add(&ep, ep2);
+            self.after_att.add(&ea, ea2);
         }
         if s.t >= self.final_start {
-            self.final_pos.add(&ep);
-            self.final_att.add(&ea);
+            self.final_pos.add(&ep, ep2);
+            self.final_att.add(&ea, ea2);
         }
-        let pos_norm = sqrt(ep[0] * ep[0] + ep[1] * ep[1] + ep[2] * ep[2]);
-        self.last_pos_norm = pos_norm;
-        self.last_att_norm = sqrt(ea[0] * ea[0] + ea[1] * ea[1] + ea[2] * ea[2]);
+        self.last_pos_norm2 = ep2;
+        self.last_att_norm2 = ea2;
         // A non-finite error counts as outside.
+        let pos_norm = sqrt(ep2);
         let outside = pos_norm.is_nan() || pos_norm > self.cfg.recovery_band;
         for w in self.windows.iter_mut() {
             if w.active && s.t >= w.onset && s.t < w.end {

@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 
 use crate::error::{finite, positive, CoreError};
-use crate::math::{cos, sin};
+use crate::math::sincos;
 
 /// One sample of a reference: `xi_r, xi_r_d, xi_r_dd` and `psi_r, psi_r_d, psi_r_dd`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -111,7 +111,7 @@ impl Harmonic {
 impl Trajectory for Harmonic {
     fn sample(&self, t: f64) -> RefSample {
         let w = self.omega;
-        let (c, s) = (cos(w * t), sin(w * t));
+        let (s, c) = sincos(w * t);
         let x = self.x.eval(w, c, s, t);
         let y = self.y.eval(w, c, s, t);
         let z = self.z.eval(w, c, s, t);
@@ -219,6 +219,17 @@ impl Trajectory for Waypoints {
 pub enum AnyTrajectory {
     Harmonic(Harmonic),
     Waypoints(Waypoints),
+}
+
+impl AnyTrajectory {
+    /// A harmonic reference must have finite coefficients ([`Harmonic::validate`]); a
+    /// waypoint path was checked when it was built ([`Waypoints::new`]).
+    pub fn validate(&self) -> Result<Self, CoreError> {
+        match self {
+            AnyTrajectory::Harmonic(h) => h.validate().map(AnyTrajectory::Harmonic),
+            AnyTrajectory::Waypoints(_) => Ok(*self),
+        }
+    }
 }
 
 impl Trajectory for AnyTrajectory {

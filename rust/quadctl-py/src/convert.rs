@@ -3,7 +3,7 @@
 //! `ParameterError` naming it.
 
 use nalgebra::Vector3;
-use numpy::{PyReadonlyArray1, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadctl_core::disturbance::{Disturbances, NoiseConfig};
@@ -36,20 +36,33 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
 }
 
 /// A fixed-length vector from any sequence of numbers, or a `ParameterError` naming `field`.
+///
+/// A 1-D float64 numpy array, the common case, is read element by element into the result:
+/// no numpy borrow bookkeeping, no heap copy, any strides. Anything else (a list, a tuple,
+/// another dtype) goes through Python's sequence protocol.
 pub fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; N]> {
-    if let Ok(arr) = obj.extract::<PyReadonlyArray1<'_, f64>>() {
-        if let Ok(slice) = arr.as_slice() {
-            return slice.try_into().map_err(|_| {
-                parameter_error(format!("{field} must have {N} values, got {}", arr.len()))
-            });
+    if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
+        let n = arr.len();
+        let mut out = [0.0; N];
+        if n != N {
+            return Err(wrong_length(field, N, n));
         }
+        for (i, v) in out.iter_mut().enumerate() {
+            *v = arr
+                .get_owned([i])
+                .ok_or_else(|| wrong_length(field, N, n))?;
+        }
+        return Ok(out);
     }
     let v: Vec<f64> = obj
         .extract()
         .map_err(|_| parameter_error(format!("{field} must be a sequence of {N} numbers")))?;
     let n = v.len();
-    v.try_into()
-        .map_err(|_| parameter_error(format!("{field} must have {N} values, got {n}")))
+    v.try_into().map_err(|_| wrong_length(field, N, n))
+}
+
+fn wrong_length(field: &str, expected: usize, got: usize) -> PyErr {
+    parameter_error(format!("{field} must have {expected} values, got {got}"))
 }
 
 fn get_fixed<const N: usize>(d: &Bound<'_, PyDict>, ctx: &str, key: &str) -> PyResult<[f64; N]> {

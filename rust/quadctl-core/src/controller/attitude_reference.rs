@@ -4,8 +4,8 @@
 use nalgebra::Vector3;
 
 use super::{FLAG_PHI_CLAMP, FLAG_THETA_CLAMP, FLAG_THRUST_FLOOR};
-use crate::dynamics::State;
-use crate::math::{asin, cos, sin};
+use crate::dynamics::EulerTrig;
+use crate::math::{asin, cos};
 use crate::params::QuadParams;
 
 /// The thrust and unfiltered attitude command of eq. (25), with the clamp flags.
@@ -22,15 +22,16 @@ pub struct AttitudeCommand {
 /// `T = m a_z / (cos theta cos phi)` with the measured angles, floored at `thrust_min`;
 /// `u1 = m a_x / T`, `u2 = m a_y / T` (the force reading of `paper-notes.md`); the arcsin
 /// arguments are clamped to `[-1, 1]` and every clamp is flagged. The measured yaw rotates the
-/// thrust (eq. 11), so it is the one used in (25).
+/// thrust (eq. 11), so it is the one used in (25). `trig` holds the sines and cosines of the
+/// measured attitude (the controller computes them once per update for this and for `M`, `C`).
 pub fn thrust_and_attitude(
     a: &Vector3<f64>,
-    s: &State,
+    trig: &EulerTrig,
     p: &QuadParams,
     thrust_min: f64,
 ) -> AttitudeCommand {
     let mut flags = 0;
-    let mut thrust = p.m * a[2] / (cos(s[4]) * cos(s[3]));
+    let mut thrust = p.m * a[2] / (trig.ct * trig.cf);
     // A NaN thrust is floored too, so the division below stays finite.
     if thrust.is_nan() || thrust < thrust_min {
         thrust = thrust_min;
@@ -38,7 +39,7 @@ pub fn thrust_and_attitude(
     }
     let u1 = p.m * a[0] / thrust;
     let u2 = p.m * a[1] / thrust;
-    let (sp, cp) = (sin(s[5]), cos(s[5]));
+    let (sp, cp) = (trig.sp, trig.cp);
     let (arg_phi, clamped) = clamp_unit(u1 * sp - u2 * cp);
     if clamped {
         flags |= FLAG_PHI_CLAMP;
@@ -122,12 +123,17 @@ pub struct AttitudeRef {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dynamics::{attitude, State};
+
+    fn trig(s: &State) -> EulerTrig {
+        EulerTrig::new(&attitude(s))
+    }
 
     #[test]
     fn hover_needs_level_attitude_and_weight() {
         let p = QuadParams::default();
         let s = State::zeros();
-        let cmd = thrust_and_attitude(&Vector3::new(0.0, 0.0, p.g), &s, &p, 0.1);
+        let cmd = thrust_and_attitude(&Vector3::new(0.0, 0.0, p.g), &trig(&s), &p, 0.1);
         assert!((cmd.thrust - p.m * p.g).abs() < 1e-12);
         assert_eq!((cmd.phi, cmd.theta, cmd.flags), (0.0, 0.0, 0));
     }
@@ -139,7 +145,7 @@ mod tests {
         let mut s = State::zeros();
         s[5] = 0.4;
         let a = Vector3::new(1.2, -0.7, p.g + 0.5);
-        let cmd = thrust_and_attitude(&a, &s, &p, 0.1);
+        let cmd = thrust_and_attitude(&a, &trig(&s), &p, 0.1);
         let eta = Vector3::new(cmd.phi, cmd.theta, s[5]);
         let dir = crate::dynamics::thrust_direction(&eta);
         // The horizontal force of the command equals m a_x, m a_y.
@@ -151,9 +157,9 @@ mod tests {
     fn clamps_and_floors_are_flagged() {
         let p = QuadParams::default();
         let s = State::zeros();
-        let cmd = thrust_and_attitude(&Vector3::new(100.0, 0.0, 0.1), &s, &p, 0.5);
+        let cmd = thrust_and_attitude(&Vector3::new(100.0, 0.0, 0.1), &trig(&s), &p, 0.5);
         assert_eq!(cmd.flags & FLAG_THETA_CLAMP, FLAG_THETA_CLAMP);
-        let cmd = thrust_and_attitude(&Vector3::new(0.0, 0.0, -3.0), &s, &p, 0.5);
+        let cmd = thrust_and_attitude(&Vector3::new(0.0, 0.0, -3.0), &trig(&s), &p, 0.5);
         assert_eq!(cmd.flags, FLAG_THRUST_FLOOR);
         assert_eq!(cmd.thrust, 0.5);
     }

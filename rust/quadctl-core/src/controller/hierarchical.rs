@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 
 use super::attitude_reference::{thrust_and_attitude, AttitudeRef, CommandFilter};
 use super::{Controller, Diagnostics, Gains};
-use crate::dynamics::State;
+use crate::dynamics::{attitude, EulerTrig, State};
 use crate::params::QuadParams;
 use crate::trajectory::RefSample;
 
@@ -26,8 +26,16 @@ pub trait PositionLaw {
 /// A rotational law: the generalized torques `tau` that track the attitude references.
 pub trait AttitudeLaw {
     fn reset(&mut self);
-    /// One period of length `h`.
-    fn torque(&mut self, r: &AttitudeRef, s: &State, p: &QuadParams, h: f64) -> Vector3<f64>;
+    /// One period of length `h`; `trig` holds the sines and cosines of the measured attitude
+    /// of `s` (for `M(eta)` and `C(eta, eta_d)`).
+    fn torque(
+        &mut self,
+        r: &AttitudeRef,
+        s: &State,
+        trig: &EulerTrig,
+        p: &QuadParams,
+        h: f64,
+    ) -> Vector3<f64>;
 }
 
 /// Position law `P` and attitude law `A` composed as in Figure 2.
@@ -78,7 +86,9 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
         let a = self
             .position
             .desired_acceleration(s, r, &self.params, self.h, &mut diag);
-        let cmd = thrust_and_attitude(&a, s, &self.params, self.thrust_min);
+        // The measured attitude's sines and cosines, once, for eq. (25) and for M and C.
+        let trig = EulerTrig::new(&attitude(s));
+        let cmd = thrust_and_attitude(&a, &trig, &self.params, self.thrust_min);
         let phi = self.phi_filter.update(cmd.phi, self.h);
         let theta = self.theta_filter.update(cmd.theta, self.h);
         let att = AttitudeRef {
@@ -86,7 +96,7 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
             eta_d: Vector3::new(phi[1], theta[1], r.psi[1]),
             eta_dd: Vector3::new(phi[2], theta[2], r.psi[2]),
         };
-        let tau = self.attitude.torque(&att, s, &self.params, self.h);
+        let tau = self.attitude.torque(&att, s, &trig, &self.params, self.h);
         diag.eta_r = att.eta;
         diag.eta_r_d = att.eta_d;
         diag.eta_r_dd = att.eta_dd;

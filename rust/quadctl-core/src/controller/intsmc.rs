@@ -4,8 +4,8 @@ use nalgebra::Vector3;
 
 use super::attitude_reference::AttitudeRef;
 use super::hierarchical::AttitudeLaw;
-use super::{sigmoid, sigmoid_slope, Gains};
-use crate::dynamics::{attitude, attitude_rate, coriolis_matrix, mass_matrix, State};
+use super::{Gains, Sigmoid};
+use crate::dynamics::{attitude, attitude_rate, EulerTrig, State};
 use crate::params::QuadParams;
 
 /// Outer loop: surface `s_w = eta_err + k_w int eta_err` (27) and virtual rate `v` (31);
@@ -15,10 +15,12 @@ use crate::params::QuadParams;
 pub struct IntSmcAttitude {
     k_w: f64,
     rho_w: f64,
-    a_w: f64,
+    /// `sig_{a_w}`.
+    sig_w: Sigmoid,
     k_n: f64,
     rho_n: f64,
-    a_n: f64,
+    /// `sig_{a_n}`.
+    sig_n: Sigmoid,
     /// `int eta_err dt` of eq. (27).
     pub int_w: Vector3<f64>,
     /// `int v_err dt` of eq. (29).
@@ -30,10 +32,10 @@ impl IntSmcAttitude {
         Self {
             k_w: g.k_w,
             rho_w: g.rho_w,
-            a_w: g.a_w,
+            sig_w: Sigmoid::new(g.a_w),
             k_n: g.k_n,
             rho_n: g.rho_n,
-            a_n: g.a_n,
+            sig_n: Sigmoid::new(g.a_n),
             int_w: Vector3::zeros(),
             int_n: Vector3::zeros(),
         }
@@ -46,7 +48,14 @@ impl AttitudeLaw for IntSmcAttitude {
         self.int_n = Vector3::zeros();
     }
 
-    fn torque(&mut self, r: &AttitudeRef, s: &State, p: &QuadParams, h: f64) -> Vector3<f64> {
+    fn torque(
+        &mut self,
+        r: &AttitudeRef,
+        s: &State,
+        trig: &EulerTrig,
+        p: &QuadParams,
+        h: f64,
+    ) -> Vector3<f64> {
         let eta = attitude(s);
         let eta_d = attitude_rate(s);
         // Outer loop (27), (31), and the exact derivative of (31) (paper-notes.md).
@@ -56,18 +65,18 @@ impl AttitudeLaw for IntSmcAttitude {
         let mut v = r.eta_d + e * self.k_w;
         let mut v_d = r.eta_dd + (r.eta_d - eta_d) * self.k_w;
         for i in 0..3 {
-            v[i] += self.rho_w * sigmoid(s_w[i], self.a_w);
-            v_d[i] += self.rho_w * sigmoid_slope(s_w[i], self.a_w) * s_w_d[i];
+            let (sig, slope) = self.sig_w.value_and_slope(s_w[i]);
+            v[i] += self.rho_w * sig;
+            v_d[i] += self.rho_w * slope * s_w_d[i];
         }
         self.int_w += e * h;
-        // Inner loop (29), (32).
+        // Inner loop (29), (32), with M and C from the measured attitude's trig.
         let ev = v - eta_d;
         let s_n = ev + self.int_n * self.k_n;
-        let m = mass_matrix(&eta, p);
-        let c = coriolis_matrix(&eta, &eta_d, p);
-        let mut tau = m * (v_d + ev * self.k_n) + c * eta_d;
+        let m = trig.mass_matrix(p);
+        let mut tau = m * (v_d + ev * self.k_n) + trig.coriolis_vector(&eta_d, p);
         for i in 0..3 {
-            tau[i] += self.rho_n * sigmoid(s_n[i], self.a_n);
+            tau[i] += self.rho_n * self.sig_n.value(s_n[i]);
         }
         self.int_n += ev * h;
         tau

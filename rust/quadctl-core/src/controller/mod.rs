@@ -73,7 +73,7 @@ pub enum ControllerKind {
     PdIntSmc,
     /// Backstepping position law with the nonlinear H-infinity attitude law (Example 4.3).
     BsNlHinf,
-    /// Integral backstepping with the integral nonlinear H-infinity attitude law (ref. [34]).
+    /// Integral backstepping with the integral nonlinear H-infinity attitude law (ref. \[34\]).
     IntBsNlHinf,
 }
 
@@ -185,14 +185,42 @@ impl Controller for AnyController {
 /// eqs. (31) and (32) (end of section 3.2).
 #[inline]
 pub fn sigmoid(x: f64, a: f64) -> f64 {
-    crate::math::tanh(x / (2.0 * a))
+    Sigmoid::new(a).value(x)
 }
 
 /// Derivative of [`sigmoid`] with respect to `x`: `(1 - sig^2) / (2a)`.
 #[inline]
 pub fn sigmoid_slope(x: f64, a: f64) -> f64 {
-    let s = sigmoid(x, a);
-    (1.0 - s * s) / (2.0 * a)
+    Sigmoid::new(a).value_and_slope(x).1
+}
+
+/// The sigmoid [`sigmoid`] of one width `a`, with `1 / 2a` computed once so that each
+/// evaluation multiplies instead of dividing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sigmoid {
+    /// `1 / (2a)`.
+    half_inv_width: f64,
+}
+
+impl Sigmoid {
+    pub fn new(a: f64) -> Self {
+        Self {
+            half_inv_width: 0.5 / a,
+        }
+    }
+
+    /// `sig_a(x) = tanh(x / 2a)`.
+    #[inline]
+    pub fn value(&self, x: f64) -> f64 {
+        crate::math::tanh(x * self.half_inv_width)
+    }
+
+    /// `sig_a(x)` and its derivative `(1 - sig_a(x)^2) / 2a`, from one `tanh`.
+    #[inline]
+    pub fn value_and_slope(&self, x: f64) -> (f64, f64) {
+        let s = self.value(x);
+        (s, (1.0 - s * s) * self.half_inv_width)
+    }
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use super::hierarchical::PositionLaw;
 use super::{Diagnostics, Gains};
 use crate::dynamics::{position, velocity, State};
-use crate::math::exp;
+use crate::math::{exp, sqrt};
 use crate::params::QuadParams;
 use crate::trajectory::RefSample;
 
@@ -35,11 +35,16 @@ impl RbfNetwork {
     }
 
     /// Eq. (18): `p_j = exp(-||X - c_j||^2 / sigma^2)`, with node `j`'s center `c_j` repeated
-    /// over every input.
+    /// over every input. Since the center is the same scalar for all `n = 15` inputs,
+    /// `||X - c_j||^2 = sum X_i^2 - 2 c_j sum X_i + n c_j^2`: two sums over `X` serve every node.
     pub fn basis(&self, x: &SVector<f64, INPUTS>) -> SVector<f64, NODES> {
+        let sum: f64 = x.iter().sum();
+        let sum_sq: f64 = x.iter().map(|xi| xi * xi).sum();
+        let n = INPUTS as f64;
         SVector::from_fn(|j, _| {
             let c = self.centers[j];
-            let d2: f64 = x.iter().map(|xi| (xi - c) * (xi - c)).sum();
+            // A rounding error may make the distance a hair negative when X = c_j; harmless.
+            let d2 = sum_sq - 2.0 * c * sum + n * c * c;
             exp(-d2 * self.inv_sigma2)
         })
     }
@@ -52,6 +57,31 @@ impl RbfNetwork {
     /// Eq. (21) by explicit Euler over `h`: `W <- W + h A p gamma^T`.
     pub fn adapt(&mut self, p: &SVector<f64, NODES>, gamma: &Vector3<f64>, h: f64) {
         self.weights += (p * gamma.transpose()) * (h * self.adapt);
+    }
+
+    /// One period of the network: `f_hat = W^T p` (eq. 17) with the weights as they are, then
+    /// the update of eq. (21), returning `f_hat` and `||W||_F` after the update. The same as
+    /// [`output`](Self::output), [`adapt`](Self::adapt) and the norm in turn, in one pass over
+    /// the weights (column by column, summing in the same order).
+    pub fn step(
+        &mut self,
+        p: &SVector<f64, NODES>,
+        gamma: &Vector3<f64>,
+        h: f64,
+    ) -> (Vector3<f64>, f64) {
+        let rate = h * self.adapt;
+        let mut f_hat = Vector3::zeros();
+        let mut norm2 = 0.0;
+        for (k, mut column) in self.weights.column_iter_mut().enumerate() {
+            let mut column_norm2 = 0.0;
+            for (w, &pj) in column.iter_mut().zip(p.iter()) {
+                f_hat[k] += *w * pj;
+                *w += pj * gamma[k] * rate;
+                column_norm2 += *w * *w;
+            }
+            norm2 += column_norm2;
+        }
+        (f_hat, sqrt(norm2))
     }
 }
 
@@ -105,11 +135,10 @@ impl PositionLaw for RbfnnPosition {
                 x[12 + i] = r.acc[i];
             }
             let basis = self.net.basis(&x);
-            let f_hat = self.net.output(&basis);
+            let (f_hat, w_norm) = self.net.step(&basis, &gamma, h);
             a += f_hat;
-            self.net.adapt(&basis, &gamma, h);
             diag.f_hat = f_hat;
-            diag.w_norm = self.net.weights.norm();
+            diag.w_norm = w_norm;
         }
         a
     }
@@ -133,6 +162,44 @@ mod tests {
                 "node {j}: {} vs {expected}",
                 p[j]
             );
+        }
+    }
+
+    #[test]
+    fn basis_matches_the_distance_form_of_eq_18() {
+        let net = RbfNetwork::new([-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5], 5.0, 100.0);
+        let mut seed = 11u64;
+        for _ in 0..200 {
+            let x = SVector::<f64, INPUTS>::from_fn(|_, _| {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                8.0 * ((seed >> 11) as f64 / (1u64 << 53) as f64) - 4.0
+            });
+            let p = net.basis(&x);
+            for (j, c) in net.centers.iter().enumerate() {
+                let d2: f64 = x.iter().map(|xi| (xi - c) * (xi - c)).sum();
+                let expected = crate::math::exp(-d2 / 25.0);
+                assert!((p[j] - expected).abs() <= 1e-14 * expected, "node {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn one_pass_step_is_output_then_adapt_then_norm() {
+        let centers = [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5];
+        let mut fused = RbfNetwork::new(centers, 5.0, 100.0);
+        let mut plain = fused;
+        for k in 0..50 {
+            let x = SVector::<f64, INPUTS>::from_fn(|i, _| {
+                0.37 * crate::math::sin((k * 15 + i) as f64)
+            });
+            let p = plain.basis(&x);
+            let gamma = Vector3::new(0.3 * crate::math::cos(k as f64), -0.2, 0.01 * k as f64);
+            let f_hat = plain.output(&p);
+            plain.adapt(&p, &gamma, 1e-3);
+            assert_eq!(fused.step(&p, &gamma, 1e-3), (f_hat, plain.weights.norm()));
+            assert_eq!(fused.weights, plain.weights);
         }
     }
 

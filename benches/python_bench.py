@@ -1,0 +1,158 @@
+"""Timings of quadctl as Python sees it, in one process and one run (docs/performance.md).
+
+    python3 benches/python_bench.py            # about 40 s on two cores
+    python3 benches/python_bench.py --quick    # fewer repeats, about 10 s
+
+1. The flight of Example 4.1 (40 s at 1 kHz, 40,001 samples) with the Rust core, called from
+   Python (`quadctl.simulate(quadctl.scenario("paper-4.1"))`: full recording and metrics) and
+   metrics only, against the pure-Python reference (`backend="reference"`), and their ratio.
+2. One `quadctl.Controller.update` called from Python with numpy float64 inputs, per call,
+   next to a bare no-op Python call.
+3. A batch of paper-4.1 flights, metrics only, with `quadctl.batch.simulate(..., workers=1)`
+   and with all cores: throughput and the speed-up.
+
+Every figure is the median of several repeats, with the minimum beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+import timeit
+from collections.abc import Callable
+
+import numpy as np
+
+import quadctl
+
+
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def repeat(fn: Callable[[], object], n: int) -> list[float]:
+    """Wall-clock seconds of `n` calls of `fn`, one by one."""
+    times = []
+    for _ in range(n):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return times
+
+
+def show(label: str, times: list[float], scale: float, unit: str) -> float:
+    med = statistics.median(times) * scale
+    print(f"  {label:<44} median {med:10.3f} {unit:<9} min {min(times) * scale:10.3f} {unit}  ({len(times)} repeats)")
+    return med
+
+
+def per_call(stmt: str, env: dict[str, object], number: int, repeats: int) -> list[float]:
+    """Seconds per execution of the statement `stmt` (names from `env`), one value per repeat
+    of `number` executions. A string statement adds no Python frame of its own."""
+    return [t / number for t in timeit.repeat(stmt, globals=env, number=number, repeat=repeats)]
+
+
+def bench_flight(quick: bool) -> None:
+    print("1. One flight of Example 4.1 (40 s at 1 kHz, 40,001 samples)")
+    s = quadctl.scenario("paper-4.1")
+    quadctl.simulate(s)  # warm-up: page in the extension module, allocate once
+    n_rust = 5 if quick else 21
+    full = show("Rust core, full recording + metrics", repeat(lambda: quadctl.simulate(s), n_rust), 1e3, "ms")
+    show(
+        "Rust core, metrics only",
+        repeat(lambda: quadctl.simulate(s, record="metrics"), n_rust),
+        1e3,
+        "ms",
+    )
+    n_ref = 1 if quick else 3
+    ref = show(
+        "pure-Python reference (backend='reference')",
+        repeat(lambda: quadctl.simulate(s, backend="reference"), n_ref),
+        1e3,
+        "ms",
+    )
+    print(f"  {'reference / Rust (medians, full recording)':<44} {ref / full:10.0f} x")
+
+
+def bench_update(quick: bool) -> None:
+    print("2. One controller update called from Python (numpy float64 inputs)")
+    s = quadctl.scenario("paper-4.1")
+    # A mid-flight sample: the state and the reference 12 s into Example 4.1.
+    flight = quadctl.simulate(s)
+    k = int(12.0 * s.rate_hz)
+    t = float(flight.t[k])
+    state = np.ascontiguousarray(flight.state[k], dtype=np.float64)
+    reference = quadctl.sample_reference(s.trajectory, t)
+    number, repeats = (20_000, 5) if quick else (100_000, 15)
+    env: dict[str, object] = {"t": t, "state": state, "reference": reference}
+    for name in ("rbfnn-intsmc", "bs-nlhinf"):
+        c = quadctl.Controller(name, rate_hz=s.rate_hz)
+        env["update"] = c.update
+        times = []
+        for _ in range(repeats):
+            c.reset()  # the integrators and weights restart, so no repeat drifts far
+            times += per_call("update(t, state, reference)", env, number, 1)
+        show(f"Controller({name!r}).update", times, 1e6, "us/call")
+    c = quadctl.Controller("rbfnn-intsmc", rate_hz=s.rate_hz)
+    env.update(update=c.update, state_list=state.tolist(), reference_list=reference.tolist())
+    show(
+        "the same with Python lists as inputs",
+        per_call("update(t, state_list, reference_list)", env, number // 4, repeats),
+        1e6,
+        "us/call",
+    )
+
+    def noop(t: float, state: object, reference: object) -> None:
+        return None
+
+    env["noop"] = noop
+    show(
+        "bare no-op Python function, same arguments",
+        per_call("noop(t, state, reference)", env, number, repeats),
+        1e6,
+        "us/call",
+    )
+
+
+def bench_batch(quick: bool) -> None:
+    cores = os.cpu_count() or 1
+    flights = 16 if quick else 64
+    print(f"3. A batch of {flights} flights of Example 4.1, metrics only (quadctl.batch.simulate)")
+    scenarios = [quadctl.scenario("paper-4.1")] * flights
+    quadctl.batch.simulate(scenarios[:2], workers=1)  # warm-up
+    repeats = 1 if quick else 3
+    throughput = {}
+    for workers in sorted({1, cores}):
+        times = repeat(lambda w=workers: quadctl.batch.simulate(scenarios, workers=w, progress=False), repeats)
+        med = show(f"workers={workers}", times, 1.0, "s")
+        throughput[workers] = flights / med
+        print(f"  {'':<44} {throughput[workers]:10.1f} flights/s")
+    if cores > 1:
+        print(f"  {f'speed-up, {cores} workers over 1':<44} {throughput[cores] / throughput[1]:10.2f} x")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats and a smaller batch")
+    args = parser.parse_args()
+    print(f"quadctl {quadctl.__version__} from {os.path.dirname(quadctl.__file__)}")
+    print(f"Python {platform.python_version()}, numpy {np.__version__}, {sys.platform}")
+    print(f"CPU: {cpu_model()}, {os.cpu_count()} logical cores")
+    bench_flight(args.quick)
+    bench_update(args.quick)
+    bench_batch(args.quick)
+
+
+if __name__ == "__main__":
+    main()
