@@ -187,3 +187,21 @@ def test_sweep_command_line(tmp_path, capsys):
     assert "pd-intsmc: 4 flights, 0 did not complete" in out
     assert (tmp_path / "paper-4.1_pd-intsmc.csv").read_text().count("\n") == 5
     assert (tmp_path / "paper-4.1_summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_metrics_only_sweeps_fit_in_memory():
+    """Memory is planned: in metrics-only mode a flight costs a table row, not its samples.
+    Measured on 2,000 short flights with tracemalloc (Python-side allocations, numpy included);
+    10,000 flights must stay far below 1 GB (docs/batch.md: 166 MiB peak RSS for 10,000 flights
+    of the full 40 s paper-4.1)."""
+    import tracemalloc
+
+    s = quadctl.scenario("paper-4.1").replace(duration=0.05, disturbances=quadctl.Disturbances())
+    tracemalloc.start()
+    r = batch.monte_carlo(s, 2000, vary={"params.m": ("uniform", 0.6, 0.9)}, workers=2, chunk_size=500)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert len(r) == 2000
+    per_flight = peak / 2000
+    assert per_flight < 20_000, f"{per_flight:.0f} bytes per flight"
+    assert 10_000 * per_flight < 1e9 / 5
