@@ -89,7 +89,7 @@ def test_a_panic_in_the_core_arrives_as_an_exception():
 @pytest.mark.parametrize("backend", quadctl.BACKENDS)
 def test_a_diverging_flight_ends_with_status_and_data(backend):
     """Too slow a control rate for the attitude gains (k_w h = 1): the flight leaves the
-    envelope after 0.29 s and stops there, with finite data up to then."""
+    envelope after 0.13 s and stops there, with finite data up to then."""
     s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4)
     r = quadctl.simulate(s, backend=backend)
     assert r.status == "diverged" and not r.completed
@@ -103,5 +103,5 @@ def test_diverged_flights_agree_between_backends():
     s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4)
     a = quadctl.simulate(s)
     b = quadctl.simulate(s, backend="reference")
-    assert a.t_end == b.t_end == pytest.approx(0.29) and len(a.t) == len(b.t) == 30
+    assert a.t_end == b.t_end == pytest.approx(0.13) and len(a.t) == len(b.t) == 14
     assert np.abs(a.state - b.state).max() < 1e-8

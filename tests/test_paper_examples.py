@@ -21,7 +21,7 @@ def test_4_1_proposed_controller_converges_and_rejects_the_steps(fly):
     r = fly("paper-4.1", "rbfnn-intsmc")
     m = r.metrics
     assert r.completed
-    # After the initial transient (t >= 5 s) the position error stays below 10 cm (measured 5.5 cm,
+    # After the initial transient (t >= 5 s) the position error stays below 10 cm (measured 5.2 cm,
     # right after the 5 N step on z at 25 s).
     assert m["pos_max_after_transient_total"] < 0.10
     # Null steady-state error under all six sustained steps: 1.4 mm RMS over the last 5 s.
@@ -62,7 +62,7 @@ def test_4_2_errors_stay_bounded_under_noise(fly):
     r = fly("paper-4.2", "rbfnn-intsmc")
     assert r.completed and r.t_end == quadctl.scenario("paper-4.2").duration
     m = r.metrics
-    assert m["pos_max_after_transient_total"] < 0.10  # measured 5.1 cm
+    assert m["pos_max_after_transient_total"] < 0.06  # measured 2.7 cm
     assert m["att_max_after_transient_total"] < 0.06  # measured 0.027 rad
     noise = r.diagnostics["noise"][:-1]
     assert noise.std(axis=0) == pytest.approx(np.ones(6), abs=0.03)
@@ -97,17 +97,28 @@ def test_4_3_bs_nlhinf_has_a_steady_state_error_the_proposed_controller_does_not
 def test_4_3_integral_backstepping_removes_most_of_it(fly):
     bs = fly("paper-4.3", "bs-nlhinf").metrics
     intbs = fly("paper-4.3", "intbs-nlhinf").metrics
-    # Measured 0.013 m against 0.35 m (4 %); require under a quarter.
+    # Measured 0.0128 m against 0.347 m (4 %); require under a quarter.
     assert intbs["steady_state_pos_total"] < 0.25 * bs["steady_state_pos_total"]
     assert intbs["steady_state_att_total"] < 1e-3
 
 
 def test_4_3_proposed_controller_recovers_faster_than_intbs(fly):
     """The paper: compared with IntBS/NLH-infinity, the proposed controller reduces the
-    convergence time under the same disturbances (measured: x 0.18 s vs 0.88 s; y and z 0 s vs
-    0.78 and 0.98 s: the proposed controller never leaves the 5 cm band)."""
+    convergence time under the same disturbances (measured: 0 s for x, y, z - the proposed
+    controller never leaves the 5 cm band - against 0.91, 0.80 and 0.97 s)."""
     nn = _recoveries(fly("paper-4.3", "rbfnn-intsmc"))
     intbs = _recoveries(fly("paper-4.3", "intbs-nlhinf"))
     for ch in ("x", "y", "z"):
         assert nn[ch] is not None and intbs[ch] is not None
         assert nn[ch] < 0.5 * intbs[ch] or nn[ch] == 0.0
+
+
+def test_4_1_no_attitude_limit_cycle(fly):
+    """The command filter's lag must not destabilise the adaptive loop's mode (~24 rad/s):
+    between 1 and 5 s the commanded roll only follows the trajectory (measured peak-to-peak
+    0.083 rad; with filter_wn = 50 it oscillates by 1.03 rad, docs/controllers.md)."""
+    r = fly("paper-4.1", "rbfnn-intsmc")
+    window = (r.t > 1.0) & (r.t < 5.0)
+    assert np.ptp(r.reference[window, 3]) < 0.2
+    assert np.ptp(r.reference[window, 4]) < 0.4  # measured 0.229
+    assert not r.diagnostics["flags"].any()

@@ -638,7 +638,7 @@ def test_substeps_change_little():
         ({"gains": {"k_n": 1e4}}, 0.01),  # k_n h = 10: the inner loop's Euler integral explodes at once
         ({"gains": {"k_n": 1900.0}}, 0.5),  # slower growth of the same instability
         ({"rate_hz": 20.0}, 0.1),  # k_w h = 5: the outer loop cannot be sampled at 20 Hz
-        ({"rate_hz": 150.0}, 2.0),
+        ({"rate_hz": 100.0}, 1.0),  # k_w h = 1: diverges within a few periods
     ],
 )
 def test_unstable_flights_stop_as_diverged(changes, t_end_max):

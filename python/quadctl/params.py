@@ -87,7 +87,7 @@ class Gains:
     k_n: float = 20.0
     rho_n: float = 25.0
     a_n: float = 10.0
-    filter_wn: float = 50.0
+    filter_wn: float = 100.0
     filter_zeta: float = 1.0
     thrust_min_ratio: float = 0.05
     bs_k1: float = 4.0

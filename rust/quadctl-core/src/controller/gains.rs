@@ -47,7 +47,7 @@ impl Default for Gains {
             k_n: 20.0,
             rho_n: 25.0,
             a_n: 10.0,
-            filter_wn: 50.0,
+            filter_wn: 100.0,
             filter_zeta: 1.0,
             thrust_min_ratio: 0.05,
             bs_k1: 4.0,
