@@ -351,7 +351,7 @@ mod tests {
             initial_state: s0,
             disturbances: Disturbances::default(),
             uncertainty: false,
-            rate_hz: 100.0,
+            rate_hz: 1000.0,
             substeps: 1,
             duration,
         }
@@ -364,7 +364,7 @@ mod tests {
             ControllerKind::PdIntSmc,
             &flight.params,
             &Gains::default(),
-            100.0,
+            1000.0,
         )
         .unwrap();
         let mut m = MetricsRecorder::new(&flight, MetricsConfig::default());
@@ -375,8 +375,8 @@ mod tests {
         let hover = sqrt(p.m * p.g / (4.0 * p.b));
         assert!((r.rotor_speed_max - hover).abs() < 1e-6);
         assert_eq!(r.rotor_infeasible_share, 0.0);
-        // Effort of a constant thrust m g over 201 samples of 10 ms.
-        assert!((r.control_effort[0] - (p.m * p.g).powi(2) * 201.0 * 0.01).abs() < 1e-9);
+        // Effort of a constant thrust m g over 2001 samples of 1 ms.
+        assert!((r.control_effort[0] - (p.m * p.g).powi(2) * 2001.0 * 0.001).abs() < 1e-9);
         assert!(r.chattering[0] < 1e-12);
         assert!(r.recovery.iter().all(|v| v.is_nan()));
     }
@@ -390,7 +390,8 @@ mod tests {
             (ControllerKind::RbfnnIntSmc, true),
             (ControllerKind::PdIntSmc, false),
         ] {
-            let mut c = AnyController::new(kind, &flight.params, &Gains::default(), 100.0).unwrap();
+            let mut c =
+                AnyController::new(kind, &flight.params, &Gains::default(), 1000.0).unwrap();
             let cfg = MetricsConfig {
                 recovery_band: 0.02,
                 ..MetricsConfig::default()
