@@ -338,6 +338,11 @@ mod tests {
         }
     }
 
+    /// `[u(-a, a), u(-a, a), u(-b, b)]`: two bounded angles (or rates) and a third.
+    fn random_vector(rng: &mut Lcg, a: f64, b: f64) -> Vector3<f64> {
+        Vector3::new(rng.next(-a, a), rng.next(-a, a), rng.next(-b, b))
+    }
+
     fn params() -> QuadParams {
         // Distinct inertias so that no term of C vanishes by symmetry.
         QuadParams {
@@ -358,11 +363,7 @@ mod tests {
         let p = params();
         let mut rng = Lcg(1);
         for _ in 0..50 {
-            let eta = Vector3::new(
-                rng.next(-1.2, 1.2),
-                rng.next(-1.2, 1.2),
-                rng.next(-3.0, 3.0),
-            );
+            let eta = random_vector(&mut rng, 1.2, 3.0);
             // W maps Euler rates to body rates (the inverse of eq. 3's W_BE).
             let (sf, cf, st, ct) = (sin(eta[0]), cos(eta[0]), sin(eta[1]), cos(eta[1]));
             let w = Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct);
@@ -377,16 +378,8 @@ mod tests {
         let p = params();
         let mut rng = Lcg(2);
         for _ in 0..200 {
-            let eta = Vector3::new(
-                rng.next(-1.3, 1.3),
-                rng.next(-1.3, 1.3),
-                rng.next(-3.0, 3.0),
-            );
-            let eta_d = Vector3::new(
-                rng.next(-5.0, 5.0),
-                rng.next(-5.0, 5.0),
-                rng.next(-5.0, 5.0),
-            );
+            let eta = random_vector(&mut rng, 1.3, 3.0);
+            let eta_d = random_vector(&mut rng, 5.0, 5.0);
             let n = mdot(&eta, &eta_d, &p) - 2.0 * coriolis_matrix(&eta, &eta_d, &p);
             let asym = (n + n.transpose()).abs().max();
             assert!(asym < 1e-8, "Mdot - 2C not skew: {asym:e}");
@@ -399,16 +392,8 @@ mod tests {
         let mut rng = Lcg(3);
         let h = 1e-6;
         for _ in 0..200 {
-            let eta = Vector3::new(
-                rng.next(-1.3, 1.3),
-                rng.next(-1.3, 1.3),
-                rng.next(-3.0, 3.0),
-            );
-            let eta_d = Vector3::new(
-                rng.next(-5.0, 5.0),
-                rng.next(-5.0, 5.0),
-                rng.next(-5.0, 5.0),
-            );
+            let eta = random_vector(&mut rng, 1.3, 3.0);
+            let eta_d = random_vector(&mut rng, 5.0, 5.0);
             let ke = |e: &Vector3<f64>| (eta_d.transpose() * mass_matrix(e, &p) * eta_d)[0];
             let mut grad = Vector3::zeros();
             for i in 0..3 {
@@ -450,16 +435,8 @@ mod tests {
         let p = params();
         let mut rng = Lcg(5);
         for _ in 0..500 {
-            let eta = Vector3::new(
-                rng.next(-1.5, 1.5),
-                rng.next(-1.5, 1.5),
-                rng.next(-3.0, 3.0),
-            );
-            let r = Vector3::new(
-                rng.next(-1.0, 1.0),
-                rng.next(-1.0, 1.0),
-                rng.next(-1.0, 1.0),
-            );
+            let eta = random_vector(&mut rng, 1.5, 3.0);
+            let r = random_vector(&mut rng, 1.0, 1.0);
             let m = mass_matrix(&eta, &p);
             let x = solve3(&m, &r);
             let expected = m.cholesky().unwrap().solve(&r);
@@ -491,16 +468,8 @@ mod tests {
         let p = params();
         let mut rng = Lcg(6);
         for _ in 0..500 {
-            let eta = Vector3::new(
-                rng.next(-1.5, 1.5),
-                rng.next(-1.5, 1.5),
-                rng.next(-3.0, 3.0),
-            );
-            let eta_d = Vector3::new(
-                rng.next(-5.0, 5.0),
-                rng.next(-5.0, 5.0),
-                rng.next(-5.0, 5.0),
-            );
+            let eta = random_vector(&mut rng, 1.5, 3.0);
+            let eta_d = random_vector(&mut rng, 5.0, 5.0);
             let trig = EulerTrig::new(&eta);
             let expected = coriolis_matrix(&eta, &eta_d, &p) * eta_d;
             let v = trig.coriolis_vector(&eta_d, &p);
