@@ -82,3 +82,30 @@ def test_model_functions_agree(i):
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
     u = np.array([7.3, 0.02, -0.01, 0.003])
     np.testing.assert_allclose(rust_dyn.rotor_unmix(u, p), reference.inverse_mixer(u, p), rtol=1e-13)
+
+
+def _flat(metrics: dict) -> dict[str, float]:
+    from quadctl.batch import metrics_row
+
+    return metrics_row(metrics)
+
+
+@pytest.mark.parametrize(
+    ("scenario", "controller"),
+    [
+        ("paper-4.1", "rbfnn-intsmc"),
+        ("paper-4.1", "pd-intsmc"),
+        ("paper-4.2", "rbfnn-intsmc"),
+        ("paper-4.3", "bs-nlhinf"),
+    ],
+)
+def test_streaming_metrics_match_the_numpy_definitions(fly, scenario, controller):
+    """The core computes the metrics while it flies (so that batches can keep metrics only);
+    they must equal quadctl.metrics.compute_metrics over the recorded arrays."""
+    from quadctl.metrics import metrics_of
+
+    r = fly(scenario, controller, "rust")
+    streamed, defined = _flat(r.metrics), _flat(metrics_of(r))
+    assert streamed.keys() == defined.keys()
+    for key, v in defined.items():
+        assert streamed[key] == pytest.approx(v, rel=1e-10, abs=1e-14, nan_ok=True), key
