@@ -166,7 +166,7 @@ fn bench_flight(c: &mut Criterion) {
         .sample_size(10)
         .measurement_time(Duration::from_secs(8));
     group.bench_function(format!("paper_4_1_40s/{}", kind.name()), |b| {
-        b.iter(|| black_box(fly(black_box(&flight), &mut ctrl, &mut Discard)))
+        b.iter(|| black_box(fly(black_box(&flight), &mut ctrl, &mut Discard).unwrap()))
     });
     group.finish();
 }

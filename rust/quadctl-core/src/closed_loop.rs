@@ -217,7 +217,27 @@ impl<A: Recorder, B: Recorder> Recorder for (A, B) {
 }
 
 /// Fly `flight` with `controller` (reset first), sending every sample to `recorder`.
+///
+/// The controller must have been built for the flight's control rate (its integrators and
+/// filter advance by their own period at every update); otherwise nothing is flown and the
+/// error names `rate_hz`.
 pub fn fly<C: Controller, R: Recorder>(
+    flight: &Flight,
+    controller: &mut C,
+    recorder: &mut R,
+) -> Result<Outcome, CoreError> {
+    let h = flight.period();
+    if controller.period() != h {
+        return Err(CoreError::OutOfRange {
+            field: "rate_hz",
+            value: 1.0 / controller.period(),
+            allowed: "the flight's rate_hz (the controller was built for another control rate)",
+        });
+    }
+    Ok(fly_checked(flight, controller, recorder))
+}
+
+fn fly_checked<C: Controller, R: Recorder>(
     flight: &Flight,
     controller: &mut C,
     recorder: &mut R,
@@ -347,7 +367,7 @@ mod tests {
             max_after: 0.0,
             samples: 0,
         };
-        let out = fly(&flight, &mut c, &mut rec);
+        let out = fly(&flight, &mut c, &mut rec).unwrap();
         assert_eq!(out.status, Status::Completed);
         assert_eq!(rec.samples, 40_001);
         assert_eq!(out.t_end, 40.0);
@@ -371,11 +391,30 @@ mod tests {
             max_after: 0.0,
             samples: 0,
         };
-        let out = fly(&flight, &mut c, &mut rec);
+        let out = fly(&flight, &mut c, &mut rec).unwrap();
         assert_eq!(out.status, Status::Diverged);
         assert!(out.violation.is_some());
         assert_eq!(out.samples, rec.samples);
         assert!(out.t_end < 40.0);
+    }
+
+    #[test]
+    fn a_controller_built_for_another_rate_is_refused() {
+        let flight = paper_4_1();
+        let mut c = AnyController::new(
+            ControllerKind::PdIntSmc,
+            &flight.params,
+            &Gains::default(),
+            500.0,
+        )
+        .unwrap();
+        let mut rec = Errors {
+            max_after: 0.0,
+            samples: 0,
+        };
+        let err = fly(&flight, &mut c, &mut rec).unwrap_err();
+        assert_eq!(err.field(), "rate_hz");
+        assert_eq!(rec.samples, 0);
     }
 
     #[test]

@@ -368,7 +368,7 @@ mod tests {
         )
         .unwrap();
         let mut m = MetricsRecorder::new(&flight, MetricsConfig::default());
-        fly(&flight, &mut c, &mut m);
+        fly(&flight, &mut c, &mut m).unwrap();
         let r = m.finish();
         assert!(r.pos.max_total < 1e-12 && r.att.max_total < 1e-12);
         let p = flight.params;
@@ -397,7 +397,7 @@ mod tests {
                 ..MetricsConfig::default()
             };
             let mut m = MetricsRecorder::new(&flight, cfg);
-            fly(&flight, &mut c, &mut m);
+            fly(&flight, &mut c, &mut m).unwrap();
             let rec = m.finish().recovery[0];
             assert_eq!(rec.is_finite(), recovered, "{kind:?}: {rec}");
             if recovered {

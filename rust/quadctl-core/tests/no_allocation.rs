@@ -113,7 +113,7 @@ fn control_updates_and_flights_do_not_allocate() {
         let flight = paper_flight(traj, noise).validate().unwrap();
         for c in controllers.iter_mut() {
             let mut outcome = None;
-            let n = allocations_during(|| outcome = Some(fly(&flight, c, &mut Discard)));
+            let n = allocations_during(|| outcome = Some(fly(&flight, c, &mut Discard).unwrap()));
             assert_eq!(outcome.unwrap().samples, 12_001);
             assert_eq!(n, 0, "{n} heap allocations in a 12 s flight");
         }

@@ -100,13 +100,13 @@ impl Job {
             let (outcome, recording) = match every {
                 Some(k) => {
                     let mut rec = (TrajectoryRecorder::new(self.flight.steps(), k), metrics);
-                    let out = fly(&self.flight, &mut c, &mut rec);
+                    let out = fly(&self.flight, &mut c, &mut rec).map_err(|e| e.to_string())?;
                     metrics = rec.1;
                     (out, Some(rec.0))
                 }
                 None => {
                     let mut rec = (Discard, metrics);
-                    let out = fly(&self.flight, &mut c, &mut rec);
+                    let out = fly(&self.flight, &mut c, &mut rec).map_err(|e| e.to_string())?;
                     metrics = rec.1;
                     (out, None)
                 }

@@ -65,11 +65,6 @@ impl<P: PositionLaw, A: AttitudeLaw> Hierarchical<P, A> {
             diag: Diagnostics::default(),
         }
     }
-
-    /// The control period (s).
-    pub fn period(&self) -> f64 {
-        self.h
-    }
 }
 
 impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
@@ -108,5 +103,9 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
 
     fn diagnostics(&self) -> &Diagnostics {
         &self.diag
+    }
+
+    fn period(&self) -> f64 {
+        self.h
     }
 }

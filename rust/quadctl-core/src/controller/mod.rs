@@ -62,6 +62,9 @@ pub trait Controller {
     fn update(&mut self, t: f64, state: &State, reference: &RefSample) -> [f64; 4];
     /// What the last update computed besides its output.
     fn diagnostics(&self) -> &Diagnostics;
+    /// The control period `1 / rate_hz` (s) the controller was built for: every update
+    /// advances its internal states by this much.
+    fn period(&self) -> f64;
 }
 
 /// The controllers quadctl ships, by name.
@@ -177,6 +180,13 @@ impl Controller for AnyController {
         match self {
             AnyController::Rbfnn(c) => c.diagnostics(),
             AnyController::Backstepping(c) => c.diagnostics(),
+        }
+    }
+
+    fn period(&self) -> f64 {
+        match self {
+            AnyController::Rbfnn(c) => c.period(),
+            AnyController::Backstepping(c) => c.period(),
         }
     }
 }
