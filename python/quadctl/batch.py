@@ -307,43 +307,35 @@ def _channel(name: str, channel: str) -> int:
     return CHANNELS.index(channel)
 
 
-def run_scenario(scenario: Scenario, index: int, vary: Mapping[str, Any] | None = None, seed: int = 0) -> Scenario:
-    """The scenario of run ``index`` of ``monte_carlo(scenario, n, vary, seed)``: its parameters
-    are drawn from ``numpy.random.default_rng([seed, index])`` in the sorted order of ``vary``'s
-    names, and, if the scenario has noise, its noise seed is ``derive_seed(seed, index)``."""
+def _check_run(index: object, seed: object) -> None:
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
         raise ParameterError(f"index must be an integer >= 0, got {index!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
         raise ParameterError(f"seed must be an integer in [0, 2^63), got {seed!r}")
+
+
+def _draws(vary: Mapping[str, Any] | None, seed: int, index: int) -> dict[str, float]:
+    """The parameter values of run ``index``, drawn from ``default_rng([seed, index])`` in the
+    sorted order of ``vary``'s names."""
     rng = np.random.default_rng([int(seed), int(index)])
+    return {name: _draw(name, vary[name], rng) for name in sorted(vary or {})}  # type: ignore[index]
+
+
+def _scenario_of_run(scenario: Scenario, draws: Mapping[str, float], seed: int, index: int) -> Scenario:
     s = scenario
-    for name in sorted(vary or {}):
-        s = _apply(s, name, _draw(name, vary[name], rng))  # type: ignore[index]
+    for name, value in draws.items():
+        s = _apply(s, name, value)
     if s.noise is not None:
         s = s.replace(noise=replace(s.noise, seed=_core.derive_seed(int(seed), int(index))))
     return s
 
 
-def _sampled(s: Scenario, names: Iterable[str]) -> dict[str, float]:
-    """The values of the varied parameters in scenario ``s`` (for the results table)."""
-    out = {}
-    for name in names:
-        head, _, rest = name.partition(".")
-        if head in ("params", "gains"):
-            out[name] = float(getattr(getattr(s, head), rest))
-        elif head == "disturbances":
-            what, _, channel = rest.partition(".")
-            out[name] = float(getattr(s.disturbances, what)[_channel(name, channel) if channel else 0])
-        elif head == "noise":
-            _, _, channel = rest.partition(".")
-            out[name] = float(s.noise.sd[_channel(name, channel) if channel else 0])  # type: ignore[union-attr]
-        elif head == "initial_state":
-            from .result import STATE_LABELS
-
-            out[name] = float(s.initial_state[STATE_LABELS.index(rest)])
-        elif head == "duration":
-            out[name] = s.duration
-    return out
+def run_scenario(scenario: Scenario, index: int, vary: Mapping[str, Any] | None = None, seed: int = 0) -> Scenario:
+    """The scenario of run ``index`` of ``monte_carlo(scenario, n, vary, seed)``: its parameters
+    are drawn from ``numpy.random.default_rng([seed, index])`` in the sorted order of ``vary``'s
+    names, and, if the scenario has noise, its noise seed is ``derive_seed(seed, index)``."""
+    _check_run(index, seed)
+    return _scenario_of_run(scenario, _draws(vary, seed, index), seed, index)
 
 
 def _mc_chunk(
@@ -357,12 +349,13 @@ def _mc_chunk(
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Fly runs ``indices`` of a sweep; returns their table rows and raw outputs. A module-level
     function so that executors in other processes (Dask) can run it."""
-    scenarios = [run_scenario(scenario, i, vary, seed) for i in indices]
+    draws = [_draws(vary, seed, i) for i in indices]
+    scenarios = [_scenario_of_run(scenario, d, seed, i) for d, i in zip(draws, indices, strict=True)]
     raws = _fly_chunk(scenarios, [controller] * len(scenarios), every, workers)
     rows = []
-    for i, s, raw in zip(indices, scenarios, raws, strict=True):
+    for i, d, s, raw in zip(indices, draws, scenarios, raws, strict=True):
         row = _row(i, controller, raw)
-        row.update(_sampled(s, sorted(vary)))
+        row.update(d)
         if s.noise is not None:
             row["noise_seed"] = float(s.noise.seed)
         rows.append(row)

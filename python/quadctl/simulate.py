@@ -63,12 +63,12 @@ def simulate(
     if backend == "rust":
         raw = _core.simulate(flight_config(scenario), gains_config(scenario.gains), controller, every)
         return result_from_core(scenario, controller, raw)
-    from .metrics import compute_metrics
+    from .metrics import compute_metrics, onsets_of
     from .reference import simulate as reference_simulate
 
     raw = reference_simulate(scenario, controller)
     raw["metrics"] = compute_metrics(
-        raw["t"], raw["state"], raw["reference"], raw["control"], scenario.params, _onsets(scenario)
+        raw["t"], raw["state"], raw["reference"], raw["control"], scenario.params, onsets_of(scenario)
     )
     if every != 1:
         raw = _decimate(raw, every)
@@ -109,13 +109,6 @@ def _empty_arrays() -> dict[str, np.ndarray]:
         dtype = np.uint8 if key == "flags" else np.float64
         out[key] = np.zeros((0, width) if width else (0,), dtype=dtype)
     return out
-
-
-def _onsets(scenario: Scenario) -> list[tuple[str, float]]:
-    from .scenario import CHANNELS
-
-    d = scenario.disturbances
-    return [(c, t) for c, m, t in zip(CHANNELS, d.magnitude, d.onset, strict=True) if m != 0.0]
 
 
 def _decimate(raw: dict[str, Any], every: int | None) -> dict[str, Any]:
