@@ -1,0 +1,86 @@
+//! The scalar math the model and the controllers evaluate, in `std` and `no_std` builds alike.
+//!
+//! `sin`, `cos`, `sincos`, `exp`, `tanh` and `asin` are the project's own kernels: pure
+//! IEEE-754 double arithmetic in a fixed order (argument reduction, a polynomial,
+//! reconstruction), with no branches on the data in the common range, no fused multiply-add
+//! and no target-specific instructions, so every target computes the same bits, and a
+//! firmware build and a desktop build of the same controller compute bit-identical outputs
+//! from the same inputs. The `_lanes` variants evaluate several arguments at once (the three
+//! Euler angles, the seven RBF nodes) with the same operations per lane, which LLVM
+//! vectorises; each lane is bit-identical to the scalar function.
+//!
+//! `sqrt` is IEEE-754's correctly rounded square root (the same bits from `f64::sqrt` and
+//! `libm::sqrt`); `ln` and `round` come from the `libm` crate (not on any hot path), and so
+//! do `sin` and `cos` for `|x| > 2^20`.
+//!
+//! Accuracy (largest error in ulps of the exact result, measured against high-precision
+//! values on at least 10^6 arguments per function and the edge cases:
+//! tests/test_math_accuracy.py, docs/performance.md):
+//!
+//! | function | domain tested | max error |
+//! |---|---|---:|
+//! | `sin`, `cos` | `|x| <= 2^20` and beyond | < 1 ulp |
+//! | `exp` | `[-746, 710]` | < 1 ulp |
+//! | `tanh` | all | < 1 ulp |
+//! | `asin` | `[-1, 1]` | < 1 ulp |
+
+mod asin;
+mod dd;
+mod exp;
+mod trig;
+
+pub use asin::asin;
+pub use exp::{exp, exp_lanes, tanh, tanh_lanes};
+pub use trig::{cos, sin, sincos, sincos_lanes, FAST_LIMIT as SINCOS_FAST_LIMIT};
+
+/// The correctly rounded square root (IEEE-754 requires it, so `std`'s instruction and the
+/// `libm` crate's software version give the same bits).
+#[inline]
+pub fn sqrt(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        x.sqrt()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::sqrt(x)
+    }
+}
+
+/// The natural logarithm (`libm`).
+#[inline]
+pub fn ln(x: f64) -> f64 {
+    libm::log(x)
+}
+
+/// `x` rounded to the nearest integer, halfway cases away from zero (`libm`).
+#[inline]
+pub fn round(x: f64) -> f64 {
+    libm::round(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sqrt_is_the_correctly_rounded_one() {
+        let mut seed = 13u64;
+        for _ in 0..100_000 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let x = f64::from_bits(seed >> 2); // positive doubles of every magnitude
+            assert_eq!(sqrt(x).to_bits(), libm::sqrt(x).to_bits(), "{x:e}");
+        }
+        assert!(sqrt(-1.0).is_nan());
+        assert_eq!(sqrt(-0.0).to_bits(), (-0.0f64).to_bits());
+    }
+
+    #[test]
+    fn sin_and_cos_are_the_halves_of_sincos() {
+        for x in [0.3, -2.0, 1e7, 1e-8] {
+            assert_eq!((sin(x), cos(x)), sincos(x));
+        }
+    }
+}
