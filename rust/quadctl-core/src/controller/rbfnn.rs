@@ -5,7 +5,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use super::hierarchical::PositionLaw;
 use super::{Diagnostics, Gains};
 use crate::dynamics::{position, velocity, State};
-use crate::math::{exp, sqrt};
+use crate::math::{exp_lanes, sqrt};
 use crate::params::QuadParams;
 use crate::trajectory::RefSample;
 
@@ -41,12 +41,16 @@ impl RbfNetwork {
         let sum: f64 = x.iter().sum();
         let sum_sq: f64 = x.iter().map(|xi| xi * xi).sum();
         let n = INPUTS as f64;
-        SVector::from_fn(|j, _| {
-            let c = self.centers[j];
+        // All nodes' exponentials at once: the lanes of one vectorised exp, padded to an even
+        // count (the last lane is unused).
+        let mut exponents = [0.0; NODES + 1];
+        for (e, c) in exponents.iter_mut().zip(self.centers) {
             // A rounding error may make the distance a hair negative when X = c_j; harmless.
             let d2 = sum_sq - 2.0 * c * sum + n * c * c;
-            exp(-d2 * self.inv_sigma2)
-        })
+            *e = -d2 * self.inv_sigma2;
+        }
+        let p = exp_lanes(exponents);
+        SVector::from_fn(|j, _| p[j])
     }
 
     /// Eq. (17): `f_hat = W^T p`.
