@@ -145,6 +145,67 @@ fn sample_trajectory<'py>(
     PyArray1::from_vec(py, out).reshape([times.len(), 12])
 }
 
+/// The names [`math_kernel`] accepts.
+const MATH_KERNELS: [&str; 10] = [
+    "sin",
+    "cos",
+    "exp",
+    "tanh",
+    "asin",
+    "sqrt",
+    "sin_lanes",
+    "cos_lanes",
+    "exp_lanes",
+    "tanh_lanes",
+];
+
+/// One of the core's math kernels (`quadctl_core::math`) applied to every element of `x`, for
+/// testing their accuracy against high-precision values. The `_lanes` names evaluate the
+/// array four (`exp`: eight) elements at a time through the vectorised lane functions the model
+/// uses, which must give the same bits as the scalar ones.
+#[pyfunction]
+fn math_kernel<'py>(
+    py: Python<'py>,
+    name: &str,
+    x: numpy::PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    use quadctl_core::math;
+    if !MATH_KERNELS.contains(&name) {
+        return Err(parameter_error(format!(
+            "name must be one of {}, got {name:?}",
+            MATH_KERNELS.join(", ")
+        )));
+    }
+    let input = x.as_array().to_vec();
+    let out = py.detach(|| {
+        let scalar = |f: fn(f64) -> f64| input.iter().map(|&v| f(v)).collect::<Vec<f64>>();
+        match name {
+            "sin" => scalar(math::sin),
+            "cos" => scalar(math::cos),
+            "exp" => scalar(math::exp),
+            "tanh" => scalar(math::tanh),
+            "asin" => scalar(math::asin),
+            "sqrt" => scalar(math::sqrt),
+            "sin_lanes" => lanes::<4>(&input, |v| math::sincos_lanes(v).0),
+            "cos_lanes" => lanes::<4>(&input, |v| math::sincos_lanes(v).1),
+            "exp_lanes" => lanes::<8>(&input, math::exp_lanes),
+            _ => lanes::<4>(&input, math::tanh_lanes),
+        }
+    });
+    Ok(PyArray1::from_vec(py, out))
+}
+
+/// `f` over `x` in chunks of `N` lanes, the last chunk padded with zeros.
+fn lanes<const N: usize>(x: &[f64], f: impl Fn([f64; N]) -> [f64; N]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(x.len() + N);
+    for chunk in x.chunks(N) {
+        let mut lanes = [0.0; N];
+        lanes[..chunk.len()].copy_from_slice(chunk);
+        out.extend_from_slice(&f(lanes)[..chunk.len()]);
+    }
+    out
+}
+
 /// Seed of run `index` of a batch with base seed `base`.
 #[pyfunction]
 fn derive_seed(base: u64, index: u64) -> u64 {
@@ -317,6 +378,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(noise_block, m)?)?;
     m.add_function(wrap_pyfunction!(derive_seed, m)?)?;
     m.add_function(wrap_pyfunction!(sample_trajectory, m)?)?;
+    m.add_function(wrap_pyfunction!(math_kernel, m)?)?;
     m.add_function(wrap_pyfunction!(controller_names, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(default_gains, m)?)?;
