@@ -3,7 +3,7 @@
 
 use nalgebra::{Matrix3, SVector, Vector3};
 
-use crate::math::{sin, sincos_lanes};
+use crate::math::{sin, sincos, sincos_lanes};
 use crate::params::QuadParams;
 
 /// The 12-state `[x, y, z, phi, theta, psi, xd, yd, zd, phid, thetad, psid]`.
@@ -30,8 +30,8 @@ pub fn attitude_rate(s: &State) -> Vector3<f64> {
     Vector3::new(s[9], s[10], s[11])
 }
 
-/// Sines and cosines of the Euler angles `eta = [phi, theta, psi]`, computed once (the three
-/// angles as lanes of one vectorised `sincos`) and shared by everything that needs them: `R e3` (eq. 2), `M` (eq. 10)
+/// Sines and cosines of the Euler angles `eta = [phi, theta, psi]`, computed once (roll and
+/// pitch as the two lanes of one vectorised `sincos`) and shared by everything that needs them: `R e3` (eq. 2), `M` (eq. 10)
 /// and `C` (eq. 9). The fields are named as in docs/algorithm.md (`S. = sin`, `C. = cos`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EulerTrig {
@@ -53,8 +53,9 @@ impl EulerTrig {
     /// The sines and cosines of `eta`.
     #[inline]
     pub fn new(eta: &Vector3<f64>) -> Self {
-        // A fourth lane fills the second SSE2 pair.
-        let ([sf, st, sp, _], [cf, ct, cp, _]) = sincos_lanes([eta[0], eta[1], eta[2], 0.0]);
+        // Roll and pitch stay small: one SSE2 pair. Yaw goes its own way.
+        let ([sf, st], [cf, ct]) = sincos_lanes([eta[0], eta[1]]);
+        let (sp, cp) = sincos(eta[2]);
         Self {
             sf,
             cf,
@@ -323,7 +324,7 @@ pub fn solve3(m: &Matrix3<f64>, r: &Vector3<f64>) -> Vector3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::{cos, sincos};
+    use crate::math::cos;
 
     /// A small deterministic generator for test states (not the noise generator).
     pub(crate) struct Lcg(u64);

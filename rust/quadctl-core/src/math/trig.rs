@@ -140,13 +140,12 @@ fn sincos_small(x: f64) -> (f64, f64) {
 fn sincos_quadrant(hi: f64, lo: f64, k: u64) -> (f64, f64) {
     let s = sin_kernel(hi, lo);
     let c = cos_kernel(hi, lo);
-    // Quadrant k mod 4 (a branch: it changes rarely from one call to the next in a
-    // simulation).
-    match k & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
+    // Quadrant k mod 4: (s, c), (c, -s), (-s, -c), (-c, s).
+    let (s, c) = if k & 1 == 0 { (s, c) } else { (c, -s) };
+    if k & 2 == 0 {
+        (s, c)
+    } else {
+        (-s, -c)
     }
 }
 
