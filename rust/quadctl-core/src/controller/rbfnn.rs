@@ -38,8 +38,13 @@ impl RbfNetwork {
     /// over every input. Since the center is the same scalar for all `n = 15` inputs,
     /// `||X - c_j||^2 = sum X_i^2 - 2 c_j sum X_i + n c_j^2`: two sums over `X` serve every node.
     pub fn basis(&self, x: &SVector<f64, INPUTS>) -> SVector<f64, NODES> {
-        let sum: f64 = x.iter().sum();
-        let sum_sq: f64 = x.iter().map(|xi| xi * xi).sum();
+        // Four interleaved partial sums: a dependency chain of 6 additions instead of 14.
+        let mut part = [[0.0; 4]; 2];
+        for (i, xi) in x.iter().enumerate() {
+            part[0][i % 4] += xi;
+            part[1][i % 4] += xi * xi;
+        }
+        let [sum, sum_sq] = part.map(|p| (p[0] + p[1]) + (p[2] + p[3]));
         let n = INPUTS as f64;
         // All nodes' exponentials at once: the lanes of one vectorised exp, padded to an even
         // count (the last lane is unused).

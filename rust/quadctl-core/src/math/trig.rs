@@ -38,6 +38,8 @@ const CANCELLED: f64 = 1.0 / 65536.0;
 /// `1.5 2^52`: adding it rounds a double of magnitude below `2^51` to an integer, which the
 /// low bits of the sum then hold in two's complement.
 pub(crate) const SHIFT: f64 = 6_755_399_441_055_744.0;
+/// Up to here (below `3 pi/4`) the reduction's `k` is `+-1` for `|x| > SMALL`.
+const ONE_QUADRANT: f64 = 2.35;
 /// Largest `|x|` the fast reduction takes; beyond it, `libm`.
 pub const FAST_LIMIT: f64 = 1_048_576.0; // 2^20
 
@@ -157,9 +159,23 @@ fn sincos_precise(x: f64) -> (f64, f64) {
     sincos_quadrant(hi, lo, k)
 }
 
-/// `(sin x, cos x)` for `SMALL < |x| <= FAST_LIMIT`.
+/// `(sin x, cos x)` for `SMALL < |x| <= FAST_LIMIT`. Up to `3 pi/4` (a yaw angle, say)
+/// `k = +-1` is known without computing it, which shortens the path by three operations;
+/// the result is that of [`reduce`] with `k = +-1` bit for bit (the kernels are exactly odd
+/// and even in `hi + lo`).
 #[inline(always)]
 fn sincos_medium(x: f64) -> (f64, f64) {
+    let ax = x.abs();
+    if ax <= ONE_QUADRANT {
+        let a = ax - PIO2_1;
+        let hi = a - PIO2_1T;
+        if needs_precise(ax, hi) {
+            return sincos_precise(x);
+        }
+        let lo = (a - hi) - PIO2_1T;
+        // sin(|x|) = cos r, cos(|x|) = -sin r.
+        return (cos_kernel(hi, lo).copysign(x), -sin_kernel(hi, lo));
+    }
     let (hi, lo, k) = reduce(x);
     if needs_precise(x, hi) {
         return sincos_precise(x);
@@ -362,6 +378,23 @@ mod tests {
         }
         assert_eq!(reduce(SMALL).2 & 3, 0);
         assert_eq!(reduce(f64::from_bits(SMALL.to_bits() + 1)).2 & 3, 1);
+        assert_eq!(reduce(-f64::from_bits(SMALL.to_bits() + 1)).2 & 3, 3);
+        assert_eq!(reduce(ONE_QUADRANT).2 & 3, 1);
+        assert_eq!(reduce(-ONE_QUADRANT).2 & 3, 3);
+        // The one-quadrant shortcut is the general reduction with k = +-1.
+        for i in 0..20_000 {
+            let x = SMALL + (ONE_QUADRANT - SMALL) * (i as f64 / 19_999.0);
+            for x in [x, -x] {
+                let (hi, lo, k) = reduce(x);
+                let general = if needs_precise(x, hi) {
+                    sincos_precise(x)
+                } else {
+                    sincos_quadrant(hi, lo, k)
+                };
+                let (s, c) = sincos(x);
+                assert_eq!((s.to_bits(), c.to_bits()), (general.0.to_bits(), general.1.to_bits()), "{x}");
+            }
+        }
         // Near multiples of pi/2 the precise reduction takes over; where both are accurate
         // they agree to an ulp.
         for k in 1..2000 {
