@@ -9,7 +9,7 @@
 2. One `quadctl.Controller.update` called from Python with numpy float64 inputs, per call,
    next to a bare no-op Python call.
 3. A batch of paper-4.1 flights, metrics only, with `quadctl.batch.simulate(..., workers=1)`
-   and with all cores: throughput and the speed-up.
+   and with all cores: throughput (flights/s and control periods/s per core) and the speed-up.
 
 Every figure is the median of several repeats, with the minimum beside it.
 """
@@ -130,6 +130,7 @@ def bench_batch(quick: bool) -> None:
     flights = 16 if quick else 64
     print(f"3. A batch of {flights} flights of Example 4.1, metrics only (quadctl.batch.simulate)")
     scenarios = [quadctl.scenario("paper-4.1")] * flights
+    periods = scenarios[0].steps  # control periods per flight
     quadctl.batch.simulate(scenarios[:2], workers=1)  # warm-up
     repeats = 1 if quick else 3
     throughput = {}
@@ -138,6 +139,8 @@ def bench_batch(quick: bool) -> None:
         med = show(f"workers={workers}", times, 1.0, "s")
         throughput[workers] = flights / med
         print(f"  {'':<44} {throughput[workers]:10.1f} flights/s")
+        per_core = throughput[workers] * periods / workers / 1e6
+        print(f"  {'':<44} {per_core:10.2f} M control periods/s/core")
     if cores > 1:
         print(f"  {f'speed-up, {cores} workers over 1':<44} {throughput[cores] / throughput[1]:10.2f} x")
 

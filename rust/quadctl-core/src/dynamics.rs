@@ -50,8 +50,9 @@ pub struct EulerTrig {
 }
 
 impl EulerTrig {
-    /// The sines and cosines of `eta`.
-    #[inline]
+    /// The sines and cosines of `eta` (always inlined: it is on the critical path of every
+    /// plant stage, and a call would pass the lanes through memory).
+    #[inline(always)]
     pub fn new(eta: &Vector3<f64>) -> Self {
         // Roll and pitch stay small: one SSE2 pair. Yaw goes its own way.
         let ([sf, st], [cf, ct]) = sincos_lanes([eta[0], eta[1]]);

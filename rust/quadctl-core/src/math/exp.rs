@@ -115,7 +115,7 @@ pub fn exp(x: f64) -> f64 {
 }
 
 /// `e^(x_i)` for every lane: bit-identical to [`exp`] lane by lane.
-#[inline]
+#[inline(always)]
 pub fn exp_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
     let mut out = [0.0; N];
     for i in 0..N {

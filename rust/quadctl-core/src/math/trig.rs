@@ -184,7 +184,7 @@ fn sincos_medium(x: f64) -> (f64, f64) {
 }
 
 /// `(sin x, cos x)`.
-#[inline]
+#[inline(always)]
 pub fn sincos(x: f64) -> (f64, f64) {
     let ax = x.abs();
     if ax <= SMALL {
@@ -252,7 +252,7 @@ pub fn cos(x: f64) -> f64 {
 /// lane is within pi/4 (the Euler angles, most of the time) the lanes run the same
 /// operations, which LLVM vectorises (use an even `N`: SSE2 holds two doubles); otherwise each
 /// lane takes its own path.
-#[inline]
+#[inline(always)]
 pub fn sincos_lanes<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     let mut s = [0.0; N];
     let mut c = [0.0; N];
@@ -392,7 +392,11 @@ mod tests {
                     sincos_quadrant(hi, lo, k)
                 };
                 let (s, c) = sincos(x);
-                assert_eq!((s.to_bits(), c.to_bits()), (general.0.to_bits(), general.1.to_bits()), "{x}");
+                assert_eq!(
+                    (s.to_bits(), c.to_bits()),
+                    (general.0.to_bits(), general.1.to_bits()),
+                    "{x}"
+                );
             }
         }
         // Near multiples of pi/2 the precise reduction takes over; where both are accurate
