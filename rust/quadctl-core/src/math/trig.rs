@@ -8,9 +8,9 @@
 //!    doubles closest to a multiple of pi/2.
 //! 2. Polynomials on `|r| <= pi/4`: `sin r = r + r^3 S(r^2)` and
 //!    `cos r = 1 - r^2/2 + r^4 C(r^2)`, degree 5 in `r^2` each (coefficients fitted by
-//!    benches/fit_math_kernels.py), evaluated in the arrangement of fdlibm's `__kernel_sin`
-//!    and `__kernel_cos`, which add the `lo` part as `lo cos(hi)` and `-hi lo` and keep the
-//!    leading terms exact.
+//!    benches/fit_math_kernels.py), by Estrin's scheme; as in fdlibm's `__kernel_sin` and
+//!    `__kernel_cos`, the `lo` part enters as `lo cos(hi)` and `-hi lo`, the small terms are
+//!    summed first, and `1 - r^2/2` keeps its rounding error.
 //! 3. Reconstruction: quadrant `k mod 4` swaps the two results and flips their signs, with
 //!    bit masks rather than branches.
 //!
@@ -103,29 +103,34 @@ fn reduce_precise(x: f64) -> (f64, f64, u64) {
     (hi, lo, shifted.to_bits())
 }
 
-/// `sin(hi + lo)` for `|hi| <= pi/4`, `|lo|` about an ulp of `hi` at most.
+/// `sin(hi + lo)` for `|hi| <= pi/4`, `|lo|` about an ulp of `hi` at most:
+/// `hi + (v S1 + (v z R(z) + lo (1 - z/2)))` with `z = hi^2`, `v = z hi` and
+/// `S(z) = S1 + z R(z)`: as in fdlibm's `__kernel_sin`, the largest correction `v S1` is one
+/// rounding and the smaller terms are summed first; `R` by Estrin's scheme, so that the
+/// dependency chain from `hi` is 10 operations.
 #[inline(always)]
 fn sin_kernel(hi: f64, lo: f64) -> f64 {
     let z = hi * hi;
     let z2 = z * z;
-    // S(z) - S1, divided by z: S2 + S3 z + S4 z^2 + S5 z^3 + S6 z^4.
-    let r = (S2 + S3 * z) + z2 * ((S4 + S5 * z) + z2 * S6);
+    let z4 = z2 * z2;
+    let r = ((S2 + S3 * z) + z2 * (S4 + S5 * z)) + z4 * S6;
     let v = z * hi;
-    // hi + v S(z) + lo (1 - z/2), the small terms first.
-    hi - ((z * (0.5 * lo - v * r) - lo) - v * S1)
+    hi + (((v * z) * r + (lo - (0.5 * z) * lo)) + v * S1)
 }
 
-/// `cos(hi + lo)` for `|hi| <= pi/4`, `|lo|` about an ulp of `hi` at most.
+/// `cos(hi + lo)` for `|hi| <= pi/4`, `|lo|` about an ulp of `hi` at most:
+/// `w + (((1 - w) - z/2) + (z^2 C(z) - hi lo))` with `w = 1 - z/2` rounded and its rounding
+/// error recovered exactly; `z^2 C(z)` as three products with `z^2`, `z^4`, `z^6`, which keeps
+/// the chain from `hi` to 9 operations.
 #[inline(always)]
 fn cos_kernel(hi: f64, lo: f64) -> f64 {
     let z = hi * hi;
     let z2 = z * z;
-    // z C(z) = C1 z + ... + C6 z^6.
-    let r = z * ((C1 + C2 * z) + z2 * C3) + (z2 * z2) * ((C4 + C5 * z) + z2 * C6);
+    let z4 = z2 * z2;
+    let tail = (z2 * (C1 + C2 * z) + z4 * (C3 + C4 * z)) + (z4 * z2) * (C5 + C6 * z);
     let half_z = 0.5 * z;
     let w = 1.0 - half_z;
-    // 1 - z/2 rounded to w, its rounding error recovered exactly, then z^2 C(z) - hi lo.
-    w + (((1.0 - w) - half_z) + (z * r - hi * lo))
+    w + (((1.0 - w) - half_z) + (tail - hi * lo))
 }
 
 /// `(sin x, cos x)` for `|x| <= SMALL`: the kernels alone. The reduction gives `k = 0`,
