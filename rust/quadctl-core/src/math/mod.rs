@@ -2,27 +2,29 @@
 //!
 //! `sin`, `cos`, `sincos`, `exp`, `tanh` and `asin` are the project's own kernels: pure
 //! IEEE-754 double arithmetic in a fixed order (argument reduction, a polynomial,
-//! reconstruction), with no branches on the data in the common range, no fused multiply-add
-//! and no target-specific instructions, so every target computes the same bits, and a
-//! firmware build and a desktop build of the same controller compute bit-identical outputs
-//! from the same inputs. The `_lanes` variants evaluate several arguments at once (the three
-//! Euler angles, the seven RBF nodes) with the same operations per lane, which LLVM
-//! vectorises; each lane is bit-identical to the scalar function.
+//! reconstruction), no fused multiply-add, no target-specific instructions and no `std` calls,
+//! so every target computes the same bits, and a firmware build and a desktop build of the same
+//! controller compute bit-identical outputs from the same inputs. Where a kernel branches, it is
+//! on the argument's range, between algorithms each of which is exact to well under an ulp, so
+//! every result is a fixed function of the argument. The `_lanes` variants evaluate several
+//! arguments at once (roll and pitch, the seven RBF nodes) with the same operations per lane,
+//! which LLVM vectorises into SSE2 pairs; each lane is bit-identical to the scalar function.
 //!
 //! `sqrt` is IEEE-754's correctly rounded square root (the same bits from `f64::sqrt` and
 //! `libm::sqrt`); `ln` and `round` come from the `libm` crate (not on any hot path), and so
 //! do `sin` and `cos` for `|x| > 2^20`.
 //!
-//! Accuracy (largest error in ulps of the exact result, measured against high-precision
-//! values on at least 10^6 arguments per function and the edge cases:
-//! tests/test_math_accuracy.py, docs/performance.md):
+//! Accuracy: the largest error in ulps of the exact result, measured against high-precision
+//! values on at least 10^6 arguments per function and the edge cases (tests/test_math.py;
+//! docs/performance.md has the domains and the method):
 //!
-//! | function | domain tested | max error |
-//! |---|---|---:|
-//! | `sin`, `cos` | `|x| <= 2^20` and beyond | < 1 ulp |
-//! | `exp` | `[-746, 710]` | < 1 ulp |
-//! | `tanh` | all | < 1 ulp |
-//! | `asin` | `[-1, 1]` | < 1 ulp |
+//! | function | max error |
+//! |---|---:|
+//! | `sin` | 0.757 ulp |
+//! | `cos` | 0.743 ulp |
+//! | `exp` | 0.643 ulp (0.748 for subnormal results) |
+//! | `tanh` | 0.747 ulp |
+//! | `asin` | 0.657 ulp |
 
 mod asin;
 mod dd;

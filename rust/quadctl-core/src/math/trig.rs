@@ -1,22 +1,32 @@
-//! `sin` and `cos` together: one argument reduction, two polynomials, a quadrant swap.
+//! `sin` and `cos` together: an argument reduction, two polynomials, a quadrant swap.
 //!
-//! 1. Reduction: `k = round(x 2/pi)` (by the `1.5 2^52` shift, in the low bits of the shifted
-//!    value) and `r = x - k pi/2` as a double-double `hi + lo`, with `pi/2` in four pieces
-//!    ([`PIO2_1`] .. [`PIO2_3T`], 31 + 32 + 28 + 53 bits, together 156 bits of pi/2): `k`
-//!    times each of the first three is exact for `|k| < 2^20`, the differences are carried
-//!    exactly by [`two_sum`], so `hi + lo` is `x - k pi/2` to about `2^-100 |r|` even for the
-//!    doubles closest to a multiple of pi/2.
+//! 1. Reduction, by the argument's range:
+//!    - `|x| <= pi/4`: none (`k = 0`); this is the path of the Euler angles most of the time.
+//!    - otherwise `k = round(x 2/pi)` (by the `1.5 2^52` shift, in the low bits of the shifted
+//!      value; `k = +-1` is known without it up to `3 pi/4`) and `r = x - k pi/2` as a
+//!      double-double `hi + lo` by Cody and Waite's two-piece reduction ([`PIO2_1`] exact
+//!      times `k`, [`PIO2_1T`] rounded), accurate to `2^-70 |r|` unless `r` has cancelled
+//!      below `2^-16 |x|`;
+//!    - then (rarely: `x` within `2^-16 |x|` of a multiple of pi/2) `pi/2` in four pieces
+//!      ([`PIO2_1`] .. [`PIO2_3T`], 31 + 32 + 28 + 53 bits, 156 bits of pi/2): `k` times each
+//!      of the first three is exact for `|k| < 2^20`, the differences are carried exactly by
+//!      [`two_sum`], so `hi + lo` is `x - k pi/2` to about `2^-100 |r|` even for the doubles
+//!      closest to a multiple of pi/2;
+//!    - `|x| > 2^20` (where `k` times the pieces would no longer be exact): the `libm` crate's
+//!      `sincos` (Payne-Hanek reduction), as deterministic, only slower.
+//!
+//!    Each path gives the result the next one would (the first is the second with `k = 0`,
+//!    bit for bit; the second is accurate wherever it is taken), so results are a fixed
+//!    function of `x`.
 //! 2. Polynomials on `|r| <= pi/4`: `sin r = r + r^3 S(r^2)` and
 //!    `cos r = 1 - r^2/2 + r^4 C(r^2)`, degree 5 in `r^2` each (coefficients fitted by
 //!    benches/fit_math_kernels.py), by Estrin's scheme; as in fdlibm's `__kernel_sin` and
 //!    `__kernel_cos`, the `lo` part enters as `lo cos(hi)` and `-hi lo`, the small terms are
 //!    summed first, and `1 - r^2/2` keeps its rounding error.
-//! 3. Reconstruction: quadrant `k mod 4` swaps the two results and flips their signs, with
-//!    bit masks rather than branches.
+//! 3. Reconstruction: quadrant `k mod 4` swaps the two results and flips their signs.
 //!
-//! Every lane runs the same operations, so LLVM vectorises [`sincos_lanes`] into SSE2 pairs.
-//! Arguments with `|x| > 2^20` (where `k pi/2` pieces would no longer be exact) go to the
-//! `libm` crate's `sincos` (Payne-Hanek reduction), which is as deterministic, only slower.
+//! [`sincos_lanes`] runs the same operations in every lane when all are within pi/4, which
+//! LLVM vectorises into SSE2 pairs.
 
 use super::dd::{fast_two_sum, two_sum};
 
