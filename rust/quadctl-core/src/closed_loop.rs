@@ -7,11 +7,12 @@ use nalgebra::Vector3;
 
 use crate::controller::{Controller, Diagnostics};
 use crate::disturbance::Disturbances;
-use crate::dynamics::{External, HeldInput, State};
+use crate::dynamics::{attitude, EulerTrig, External, HeldInput, State};
 use crate::error::{finite, positive, CoreError};
 use crate::integrator::rk4_substeps;
 use crate::math::round;
 use crate::params::QuadParams;
+use crate::plant::{Plant, PlantConfig, PlantState};
 use crate::trajectory::{AnyTrajectory, Trajectory};
 
 /// Most control periods one flight may have (1e8: over a day at 1 kHz).
@@ -20,6 +21,7 @@ pub const MAX_STEPS: u64 = 100_000_000;
 /// Everything a flight needs except the controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Flight {
+    /// The vehicle as the controller knows it (the plant adds `plant.payload` to its mass).
     pub params: QuadParams,
     pub trajectory: AnyTrajectory,
     pub initial_state: State,
@@ -30,6 +32,8 @@ pub struct Flight {
     /// RK4 steps per control period.
     pub substeps: usize,
     pub duration: f64,
+    /// Rotors, air, payload and sensors; the default is the paper's ideal plant.
+    pub plant: PlantConfig,
 }
 
 impl Flight {
@@ -48,6 +52,8 @@ impl Flight {
                 reason: "must be an integer in [1, 1000]",
             });
         }
+        self.plant
+            .validate(1.0 / (self.rate_hz * self.substeps as f64))?;
         let steps = round(self.duration * self.rate_hz);
         if !(1.0..=MAX_STEPS as f64).contains(&steps) {
             return Err(CoreError::OutOfRange {
@@ -82,7 +88,19 @@ impl Flight {
             rate_hz: 1000.0,
             substeps: 1,
             duration: 40.0,
+            plant: PlantConfig::default(),
         }
+    }
+
+    /// The plant this flight flies: the vehicle with the payload, rotors, air and sensors.
+    pub fn plant(&self) -> Plant {
+        Plant::new(
+            &self.params,
+            &self.plant,
+            self.uncertainty,
+            self.period(),
+            self.substeps,
+        )
     }
 
     /// Control periods `N = round(duration * rate_hz)`; a flight records `N + 1` samples.
@@ -95,8 +113,9 @@ impl Flight {
         1.0 / self.rate_hz
     }
 
-    /// Integrate the plant over control period `k` (from `t = k h`) under control `u` and the
-    /// disturbance force/torque held over the period.
+    /// Integrate the paper's ideal plant (the rigid body of `params`, `T` and `tau` applied
+    /// exactly; [`Flight::plant`] is the whole plant) over control period `k` (from `t = k h`)
+    /// under control `u` and the disturbance force/torque held over the period.
     pub fn plant_step(
         &self,
         s: &State,
@@ -194,6 +213,15 @@ pub struct Sample<'a> {
     pub diagnostics: &'a Diagnostics,
     /// Noise (N, N m) applied over the period that starts here (zero at the last sample).
     pub noise: [f64; 6],
+    /// The rotors, on a plant that has them.
+    pub rotors: Option<RotorSample>,
+}
+
+/// The rotors at one sample: commanded speeds (from this sample on) and actual speeds (rad/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotorSample {
+    pub commands: [f64; 4],
+    pub speeds: [f64; 4],
 }
 
 /// Receives every sample of a flight, in order.
@@ -244,13 +272,22 @@ fn fly_checked<C: Controller, R: Recorder>(
 ) -> Outcome {
     let n = flight.steps();
     let h = flight.period();
-    let mut s = flight.initial_state;
+    let plant = flight.plant();
+    let sensors = flight.plant.sensors;
+    let actuators = flight.plant.actuators;
+    let mut x: PlantState = plant.initial(&flight.initial_state);
+    let mut previous = flight.initial_state;
     controller.reset();
     let mut k: u64 = 0;
     loop {
         let t = k as f64 * h;
         let r = flight.trajectory.sample(t);
-        let u = controller.update(t, &s, &r);
+        let seen = if sensors.is_perfect() {
+            x.body
+        } else {
+            sensors.measure(k, &x.body, &previous)
+        };
+        let u = controller.update(t, &seen, &r);
         if u.iter().any(|x| !x.is_finite()) {
             return diverged(
                 k,
@@ -263,6 +300,18 @@ fn fly_checked<C: Controller, R: Recorder>(
                 },
             );
         }
+        // The flight computer's mixer turns [T, tau] into rotor commands at the attitude it
+        // sees; without motor lag (and at the start) the rotors are at their commands.
+        let rotors = actuators.map(|a| {
+            let commands = a.commands(&u, &EulerTrig::new(&attitude(&seen)), &flight.params);
+            if a.motor_tau == 0.0 || k == 0 {
+                x.rotor_speeds = commands;
+            }
+            RotorSample {
+                commands,
+                speeds: x.rotor_speeds,
+            }
+        });
         let noise = if k < n {
             flight.disturbances.noise_at(k)
         } else {
@@ -272,7 +321,7 @@ fn fly_checked<C: Controller, R: Recorder>(
         recorder.record(&Sample {
             k,
             t,
-            state: &s,
+            state: &x.body,
             reference: [
                 r.pos[0],
                 r.pos[1],
@@ -290,6 +339,7 @@ fn fly_checked<C: Controller, R: Recorder>(
             control: u,
             diagnostics: d,
             noise,
+            rotors,
         });
         if k == n {
             return Outcome {
@@ -301,8 +351,10 @@ fn fly_checked<C: Controller, R: Recorder>(
             };
         }
         let (force, torque) = flight.disturbances.at(t, &noise);
-        s = flight.plant_step(&s, k, &u, force, torque);
-        if let Some(v) = check_envelope(&s) {
+        let commands = rotors.map(|r| r.commands).unwrap_or([0.0; 4]);
+        previous = x.body;
+        x = plant.step(&x, k, &u, &commands, force, torque);
+        if let Some(v) = check_envelope(&x.body) {
             return diverged(k + 1, h, t, v);
         }
         k += 1;

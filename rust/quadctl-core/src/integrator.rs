@@ -1,12 +1,18 @@
-//! Classical fixed-step fourth-order Runge-Kutta.
+//! Classical fixed-step fourth-order Runge-Kutta, for any fixed-size state (the 12-state rigid
+//! body, or the rigid body with its four motor speeds).
 
-use crate::dynamics::State;
+use nalgebra::SVector;
 
 /// One RK4 step of `ds/dt = f(t, s)` from `(t, s)` over `dt`.
 #[inline]
-pub fn rk4_step<F>(f: &mut F, t: f64, s: &State, dt: f64) -> State
+pub fn rk4_step<const N: usize, F>(
+    f: &mut F,
+    t: f64,
+    s: &SVector<f64, N>,
+    dt: f64,
+) -> SVector<f64, N>
 where
-    F: FnMut(f64, &State) -> State,
+    F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
 {
     let half = 0.5 * dt;
     let k1 = f(t, s);
@@ -17,9 +23,15 @@ where
 }
 
 /// `n` RK4 steps of `h / n` each from `(t, s)`; sub-step `j` starts at `t + j * h / n`.
-pub fn rk4_substeps<F>(f: &mut F, t: f64, s: &State, h: f64, n: usize) -> State
+pub fn rk4_substeps<const N: usize, F>(
+    f: &mut F,
+    t: f64,
+    s: &SVector<f64, N>,
+    h: f64,
+    n: usize,
+) -> SVector<f64, N>
 where
-    F: FnMut(f64, &State) -> State,
+    F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
 {
     let dt = h / n as f64;
     let mut x = *s;
@@ -32,6 +44,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dynamics::State;
     use crate::dynamics::{attitude, attitude_rate, mass_matrix, state_derivative, External};
     use crate::params::QuadParams;
 

@@ -25,14 +25,18 @@ pub mod metrics;
 pub mod mixer;
 pub mod noise;
 pub mod params;
+pub mod plant;
 pub mod trajectory;
+pub mod vehicle;
 
 #[cfg(feature = "std")]
 pub mod recording;
 
-pub use closed_loop::{fly, Flight, Outcome, Recorder, Sample, Status};
+pub use closed_loop::{fly, Flight, Outcome, Recorder, RotorSample, Sample, Status};
 pub use controller::{AnyController, Controller, ControllerKind, Diagnostics, Gains};
 pub use dynamics::State;
 pub use error::CoreError;
 pub use params::QuadParams;
+pub use plant::{Actuators, PlantConfig};
 pub use trajectory::{AnyTrajectory, RefSample, Trajectory};
+pub use vehicle::Vehicle;

@@ -7,9 +7,11 @@
 //! flight that diverged before the window opened the steady-state metrics are NaN.
 
 use crate::closed_loop::{Flight, Recorder, Sample};
+use crate::dynamics::{attitude, EulerTrig};
 use crate::math::sqrt;
-use crate::mixer::unmix;
+use crate::mixer::Layout;
 use crate::params::QuadParams;
+use crate::plant::rotors::{demanded_squared_speeds, signed_speeds};
 
 /// The parameters of the metrics: steady-state window (s), recovery band on the position
 /// error norm (m), and the end of the initial transient (s).
@@ -136,6 +138,11 @@ pub struct FlightMetrics {
     pub rotor_infeasible_share: f64,
     pub rotor_negative_share: f64,
     pub rotor_over_limit_share: f64,
+    /// Per rotor, the share of samples whose speed command sits at the lower limit
+    /// (`omega_min`, or 0 on the ideal plant, where a negative demand counts too).
+    pub rotor_at_min_share: [f64; 4],
+    /// Per rotor, the share of samples whose speed command sits at the upper limit.
+    pub rotor_at_max_share: [f64; 4],
 }
 
 /// Recovery bookkeeping of one disturbance onset.
@@ -173,6 +180,12 @@ pub struct MetricsRecorder {
     negative: u64,
     over: u64,
     infeasible: u64,
+    /// Rotor layout and speed limits the feasibility is judged against.
+    layout: Layout,
+    omega_min: f64,
+    omega_max: f64,
+    at_min: [u64; 4],
+    at_max: [u64; 4],
 }
 
 impl MetricsRecorder {
@@ -221,6 +234,15 @@ impl MetricsRecorder {
             negative: 0,
             over: 0,
             infeasible: 0,
+            layout: flight.plant.actuators.map(|a| a.layout).unwrap_or_default(),
+            omega_min: flight.plant.actuators.map(|a| a.omega_min).unwrap_or(0.0),
+            omega_max: flight
+                .plant
+                .actuators
+                .map(|a| a.omega_max)
+                .unwrap_or(flight.params.omega_max),
+            at_min: [0; 4],
+            at_max: [0; 4],
         }
     }
 
@@ -267,6 +289,8 @@ impl MetricsRecorder {
             rotor_infeasible_share: self.infeasible as f64 / n,
             rotor_negative_share: self.negative as f64 / n,
             rotor_over_limit_share: self.over as f64 / n,
+            rotor_at_min_share: self.at_min.map(|c| c as f64 / n),
+            rotor_at_max_share: self.at_max.map(|c| c as f64 / n),
         }
     }
 }
@@ -312,13 +336,26 @@ impl Recorder for MetricsRecorder {
             }
         }
         self.previous_u = Some(u);
-        let w = unmix(&u, &self.params);
-        let limit = self.params.omega_max * self.params.omega_max;
+        // The squared rotor speeds the command needs at the vehicle's attitude (M_b = W^-T tau).
+        let trig = EulerTrig::new(&attitude(x));
+        let w = demanded_squared_speeds(self.layout, &u, &trig, &self.params);
+        let (lo, limit) = (
+            self.omega_min * self.omega_min,
+            self.omega_max * self.omega_max,
+        );
         let negative = w.iter().any(|&v| v < 0.0);
         let over = w.iter().any(|&v| v > limit);
         self.negative += negative as u64;
         self.over += over as u64;
-        self.infeasible += (negative || over) as u64;
+        self.infeasible += (negative || over || w.iter().any(|&v| v < lo)) as u64;
+        let commands = match &s.rotors {
+            Some(r) => r.commands,
+            None => signed_speeds(&w),
+        };
+        for (i, &c) in commands.iter().enumerate() {
+            self.at_min[i] += (c <= self.omega_min) as u64;
+            self.at_max[i] += (c >= self.omega_max) as u64;
+        }
         for &v in w.iter() {
             if v >= 0.0 && (self.rotor_w_max.is_nan() || v > self.rotor_w_max) {
                 self.rotor_w_max = v;
@@ -354,6 +391,7 @@ mod tests {
             rate_hz: 1000.0,
             substeps: 1,
             duration,
+            plant: Default::default(),
         }
     }
 
@@ -375,6 +413,10 @@ mod tests {
         let hover = sqrt(p.m * p.g / (4.0 * p.b));
         assert!((r.rotor_speed_max - hover).abs() < 1e-6);
         assert_eq!(r.rotor_infeasible_share, 0.0);
+        assert_eq!(
+            (r.rotor_at_min_share, r.rotor_at_max_share),
+            ([0.0; 4], [0.0; 4])
+        );
         // Effort of a constant thrust m g over 2001 samples of 1 ms.
         assert!((r.control_effort[0] - (p.m * p.g).powi(2) * 2001.0 * 0.001).abs() < 1e-9);
         assert!(r.chattering[0] < 1e-12);

@@ -1,7 +1,11 @@
 //! Recorders that keep a flight in memory (`std` only): the whole trajectory, or every k-th
 //! sample, as flat row-major arrays ready to hand to numpy without copying.
 
-use crate::closed_loop::{Recorder, Sample};
+use crate::closed_loop::{Flight, Recorder, Sample};
+use crate::dynamics::{attitude, EulerTrig};
+use crate::mixer::Layout;
+use crate::params::QuadParams;
+use crate::plant::rotors::{demanded_squared_speeds, signed_speeds};
 
 /// Keeps every `every`-th sample (`k % every == 0`) of a flight.
 #[derive(Debug, Clone, Default)]
@@ -24,15 +28,25 @@ pub struct TrajectoryRecorder {
     pub flags: Vec<u8>,
     /// `n x 6`.
     pub noise: Vec<f64>,
+    /// `n x 4`: rotor speed commands (rad/s); on the ideal plant the signed speeds the
+    /// command needs (negative: a negative squared speed).
+    pub rotor_commands: Vec<f64>,
+    /// `n x 4`: rotor speeds (rad/s); on the ideal plant equal to `rotor_commands`.
+    pub rotor_speeds: Vec<f64>,
+    /// The vehicle, for the ideal plant's rotor speeds.
+    params: QuadParams,
 }
 
 impl TrajectoryRecorder {
-    /// A recorder for a flight of `steps` control periods keeping every `every`-th sample;
-    /// memory for the whole flight is reserved up front.
-    pub fn new(steps: u64, every: u64) -> Self {
+    /// A recorder for `flight` keeping every `every`-th sample; memory for the whole flight
+    /// is reserved up front.
+    pub fn new(flight: &Flight, every: u64) -> Self {
         let every = every.max(1);
-        let n = (steps / every + 1) as usize;
+        let n = (flight.steps() / every + 1) as usize;
         Self {
+            params: flight.params,
+            rotor_commands: Vec::with_capacity(4 * n),
+            rotor_speeds: Vec::with_capacity(4 * n),
             every,
             t: Vec::with_capacity(n),
             state: Vec::with_capacity(12 * n),
@@ -57,7 +71,7 @@ impl TrajectoryRecorder {
     }
 
     /// Bytes kept per recorded sample.
-    pub const BYTES_PER_SAMPLE: usize = 8 * (1 + 12 + 12 + 4 + 3 + 1 + 2 + 3 + 6) + 1;
+    pub const BYTES_PER_SAMPLE: usize = 8 * (1 + 12 + 12 + 4 + 3 + 1 + 2 + 3 + 6 + 4 + 4) + 1;
 }
 
 impl Recorder for TrajectoryRecorder {
@@ -76,5 +90,18 @@ impl Recorder for TrajectoryRecorder {
         self.eta_r_dd.extend_from_slice(d.eta_r_dd.as_slice());
         self.flags.push(d.flags);
         self.noise.extend_from_slice(&s.noise);
+        match &s.rotors {
+            Some(r) => {
+                self.rotor_commands.extend_from_slice(&r.commands);
+                self.rotor_speeds.extend_from_slice(&r.speeds);
+            }
+            None => {
+                let trig = EulerTrig::new(&attitude(s.state));
+                let w = demanded_squared_speeds(Layout::Plus, &s.control, &trig, &self.params);
+                let speeds = signed_speeds(&w);
+                self.rotor_commands.extend_from_slice(&speeds);
+                self.rotor_speeds.extend_from_slice(&speeds);
+            }
+        }
     }
 }

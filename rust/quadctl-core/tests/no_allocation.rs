@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use quadctl_core::closed_loop::{fly, Discard};
 use quadctl_core::disturbance::{Disturbances, NoiseConfig};
+use quadctl_core::plant::{Air, PlantConfig, SensorNoise, Sensors, Wind};
 use quadctl_core::trajectory::{Harmonic, Waypoints};
 use quadctl_core::{
     AnyController, AnyTrajectory, Controller, ControllerKind, Flight, Gains, QuadParams, State,
@@ -72,6 +73,40 @@ fn paper_flight(trajectory: AnyTrajectory, noise: bool) -> Flight {
         rate_hz: 1000.0,
         substeps: 2,
         duration: 12.0,
+        plant: PlantConfig::default(),
+    }
+}
+
+/// The same flight on a real vehicle's plant: rotors with motor lag, drag, wind with gusts,
+/// noisy and late measurements.
+fn rotor_flight() -> Flight {
+    let hummingbird = quadctl_core::vehicle::preset("hummingbird").unwrap();
+    let mut sd = [0.0; 12];
+    sd[..6].copy_from_slice(&[0.01, 0.01, 0.01, 0.002, 0.002, 0.002]);
+    Flight {
+        params: hummingbird.params,
+        uncertainty: false,
+        disturbances: Disturbances::default(),
+        rate_hz: 500.0,
+        substeps: 1,
+        plant: PlantConfig {
+            actuators: hummingbird.actuators,
+            payload: 0.05,
+            air: Air {
+                drag: [0.1, 0.1, 0.2],
+                wind: Some(Wind {
+                    mean: [1.0, 0.0, 0.0],
+                    gust_sd: [0.5, 0.5, 0.1],
+                    gust_time: 1.0,
+                    seed: 4,
+                }),
+            },
+            sensors: Sensors {
+                noise: Some(SensorNoise { sd, seed: 2 }),
+                delay: true,
+            },
+        },
+        ..paper_flight(AnyTrajectory::Harmonic(Harmonic::paper_4_1()), false)
     }
 }
 
@@ -118,4 +153,13 @@ fn control_updates_and_flights_do_not_allocate() {
             assert_eq!(n, 0, "{n} heap allocations in a 12 s flight");
         }
     }
+
+    let flight = rotor_flight().validate().unwrap();
+    let gains = Gains::default();
+    let mut c =
+        AnyController::new(ControllerKind::PdIntSmc, &flight.params, &gains, 500.0).unwrap();
+    let mut outcome = None;
+    let n = allocations_during(|| outcome = Some(fly(&flight, &mut c, &mut Discard).unwrap()));
+    assert!(outcome.unwrap().samples > 1);
+    assert_eq!(n, 0, "{n} heap allocations in a flight on the rotor plant");
 }

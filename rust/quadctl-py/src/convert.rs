@@ -7,6 +7,8 @@ use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadctl_core::disturbance::{Disturbances, NoiseConfig};
+use quadctl_core::mixer::Layout;
+use quadctl_core::plant::{Actuators, Air, PlantConfig, SensorNoise, Sensors, Wind};
 use quadctl_core::trajectory::{Axis, Harmonic, Waypoints};
 use quadctl_core::{AnyTrajectory, Flight, Gains, QuadParams, State};
 
@@ -155,6 +157,76 @@ pub fn trajectory(d: &Bound<'_, PyDict>) -> PyResult<AnyTrajectory> {
     }
 }
 
+/// `d[key]` as a dict, `None` when absent or `None`.
+fn optional_dict<'py>(
+    d: &Bound<'py, PyDict>,
+    ctx: &str,
+    key: &str,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    match d.get_item(key)? {
+        Some(v) if !v.is_none() => v
+            .cast_into::<PyDict>()
+            .map(Some)
+            .map_err(|_| parameter_error(format!("{ctx}.{key} must be a dict or None"))),
+        _ => Ok(None),
+    }
+}
+
+pub fn actuators(d: &Bound<'_, PyDict>) -> PyResult<Actuators> {
+    let c = "actuators";
+    let layout: String = get(d, c, "layout")?;
+    Actuators {
+        omega_min: get(d, c, "omega_min")?,
+        omega_max: get(d, c, "omega_max")?,
+        motor_tau: get(d, c, "motor_tau")?,
+        layout: Layout::from_name(&layout).ok_or_else(|| {
+            parameter_error(format!(
+                "actuators.layout must be '+' or 'x', got {layout:?}"
+            ))
+        })?,
+    }
+    .validate()
+    .map_err(core_error)
+}
+
+/// The plant options of a flight dict: `actuators`, `payload`, `drag`, `wind`, `sensors`.
+fn plant(d: &Bound<'_, PyDict>) -> PyResult<PlantConfig> {
+    let c = "flight";
+    let wind = match optional_dict(d, c, "wind")? {
+        Some(w) => Some(Wind {
+            mean: get_fixed::<3>(&w, "wind", "mean")?,
+            gust_sd: get_fixed::<3>(&w, "wind", "gust_sd")?,
+            gust_time: get(&w, "wind", "gust_time")?,
+            seed: get(&w, "wind", "seed")?,
+        }),
+        None => None,
+    };
+    let sensors = match optional_dict(d, c, "sensors")? {
+        Some(s) => Sensors {
+            noise: match s.get_item("noise_sd")? {
+                Some(v) if !v.is_none() => Some(SensorNoise {
+                    sd: fixed::<12>(&v, "sensors.noise_sd")?,
+                    seed: get(&s, "sensors", "seed")?,
+                }),
+                _ => None,
+            },
+            delay: get(&s, "sensors", "delay")?,
+        },
+        None => Sensors::default(),
+    };
+    Ok(PlantConfig {
+        actuators: optional_dict(d, c, "actuators")?
+            .map(|a| actuators(&a))
+            .transpose()?,
+        payload: get(d, c, "payload")?,
+        air: Air {
+            drag: get_fixed::<3>(d, c, "drag")?,
+            wind,
+        },
+        sensors,
+    })
+}
+
 pub fn flight(d: &Bound<'_, PyDict>) -> PyResult<Flight> {
     let c = "flight";
     let sub = |key: &str| -> PyResult<Bound<'_, PyDict>> {
@@ -195,6 +267,7 @@ pub fn flight(d: &Bound<'_, PyDict>) -> PyResult<Flight> {
         rate_hz: get(d, c, "rate_hz")?,
         substeps: substeps as usize,
         duration: get(d, c, "duration")?,
+        plant: plant(d)?,
     }
     .validate()
     .map_err(core_error)

@@ -99,7 +99,7 @@ impl Job {
             let mut metrics = MetricsRecorder::new(&self.flight, cfg);
             let (outcome, recording) = match every {
                 Some(k) => {
-                    let mut rec = (TrajectoryRecorder::new(self.flight.steps(), k), metrics);
+                    let mut rec = (TrajectoryRecorder::new(&self.flight, k), metrics);
                     let out = fly(&self.flight, &mut c, &mut rec).map_err(|e| e.to_string())?;
                     metrics = rec.1;
                     (out, Some(rec.0))
@@ -183,6 +183,8 @@ fn metrics_dict<'py>(
     d.set_item("rotor_infeasible_share", m.rotor_infeasible_share)?;
     d.set_item("rotor_negative_share", m.rotor_negative_share)?;
     d.set_item("rotor_over_limit_share", m.rotor_over_limit_share)?;
+    d.set_item("rotor_at_min_share", m.rotor_at_min_share.to_vec())?;
+    d.set_item("rotor_at_max_share", m.rotor_at_max_share.to_vec())?;
     Ok(d)
 }
 
@@ -213,6 +215,8 @@ fn output_dict<'py>(
         d.set_item("eta_r_dd", array2(py, rec.eta_r_dd, 3)?)?;
         d.set_item("flags", PyArray1::from_vec(py, rec.flags))?;
         d.set_item("noise", array2(py, rec.noise, 6)?)?;
+        d.set_item("rotor_commands", array2(py, rec.rotor_commands, 4)?)?;
+        d.set_item("rotor_speeds", array2(py, rec.rotor_speeds, 4)?)?;
     }
     let status = match out.outcome.status {
         Status::Completed => "completed",

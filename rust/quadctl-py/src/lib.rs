@@ -243,7 +243,10 @@ pub(crate) fn unknown_controller(name: &str) -> PyErr {
 /// The core's default vehicle parameters (Table 1), for checking the Python defaults against.
 #[pyfunction]
 fn default_params<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-    let p = quadctl_core::QuadParams::default();
+    params_dict(py, &quadctl_core::QuadParams::default())
+}
+
+fn params_dict<'py>(py: Python<'py>, p: &quadctl_core::QuadParams) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for (k, v) in [
         ("m", p.m),
@@ -259,6 +262,31 @@ fn default_params<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         d.set_item(k, v)?;
     }
     Ok(d)
+}
+
+/// The vehicle presets of the core (`quadctl_core::vehicle::PRESETS`), as dicts with `name`,
+/// `params` and `actuators` (`None` for ideal actuation).
+#[pyfunction]
+fn vehicle_presets<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let mut out = Vec::new();
+    for v in quadctl_core::vehicle::PRESETS {
+        let d = PyDict::new(py);
+        d.set_item("name", v.name)?;
+        d.set_item("params", params_dict(py, &v.params)?)?;
+        match v.actuators {
+            Some(a) => {
+                let ad = PyDict::new(py);
+                ad.set_item("omega_min", a.omega_min)?;
+                ad.set_item("omega_max", a.omega_max)?;
+                ad.set_item("motor_tau", a.motor_tau)?;
+                ad.set_item("layout", a.layout.name())?;
+                d.set_item("actuators", ad)?;
+            }
+            None => d.set_item("actuators", py.None())?,
+        }
+        out.push(d);
+    }
+    Ok(out)
 }
 
 /// The core's default gains, for checking the Python defaults against.
@@ -320,6 +348,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(controller_names, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(default_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(vehicle_presets, m)?)?;
     m.add_function(wrap_pyfunction!(_debug_panic, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate_batch, m)?)?;

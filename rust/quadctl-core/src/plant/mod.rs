@@ -1,0 +1,421 @@
+//! The plant a flight flies: the rigid body of the paper ([`crate::dynamics`], eqs. 2-12, 26)
+//! with, optionally, what a real vehicle adds around it:
+//!
+//! - [`rotors`]: four rotors with speed limits and first-order motors (eq. 1 per layout);
+//! - [`aero`]: linear drag and wind with gusts;
+//! - [`sensors`]: measurement noise and a one-period delay on what the controller sees;
+//! - a payload: mass the vehicle carries that the controller is not told of.
+//!
+//! The step disturbances and force/torque noise of the paper's examples are in
+//! [`crate::disturbance`]. With every option off ([`PlantConfig::default`]) the plant is the
+//! paper's ideal one, integrated exactly as before: `T` and `tau` applied as commanded.
+
+pub mod aero;
+pub mod rotors;
+pub mod sensors;
+
+pub use aero::{Air, Wind};
+pub use rotors::Actuators;
+pub use sensors::{SensorNoise, Sensors};
+
+use nalgebra::{SVector, Vector3};
+
+use crate::dynamics::{attitude, velocity, EulerTrig, External, HeldInput, State};
+use crate::error::{non_negative, CoreError};
+use crate::integrator::rk4_substeps;
+use crate::math::sin;
+use crate::params::QuadParams;
+
+/// What the plant adds to the paper's rigid body; the default adds nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantConfig {
+    /// Rotors and motors; `None` applies the controller's `[T, tau]` exactly (the paper).
+    pub actuators: Option<Actuators>,
+    /// Mass carried on top of the vehicle's `m` (kg), at its centre of gravity; the
+    /// controller is built for `m` alone.
+    pub payload: f64,
+    pub air: Air,
+    pub sensors: Sensors,
+}
+
+impl PlantConfig {
+    /// Check every part; `substep` is the RK4 step `h / substeps` (s), which must resolve the
+    /// motor lag (`motor_tau >= substep / 2`, where RK4 is accurate and stable on it).
+    pub fn validate(&self, substep: f64) -> Result<Self, CoreError> {
+        if let Some(a) = &self.actuators {
+            a.validate()?;
+            if a.motor_tau != 0.0 && a.motor_tau < 0.5 * substep {
+                return Err(CoreError::OutOfRange {
+                    field: "actuators.motor_tau",
+                    value: a.motor_tau,
+                    allowed:
+                        "0 or at least half the RK4 sub-step 1 / (rate_hz substeps); raise substeps",
+                });
+            }
+        }
+        non_negative("payload", self.payload)?;
+        self.air.validate()?;
+        self.sensors.validate()?;
+        Ok(*self)
+    }
+
+    /// The paper's plant: `[T, tau]` applied exactly, no air, no payload (sensors aside).
+    pub fn is_ideal(&self) -> bool {
+        self.actuators.is_none() && self.air.is_still()
+    }
+}
+
+/// Everything that evolves in the plant: the 12-state, the rotor speeds (rad/s; unused
+/// without actuators) and the gust of the current control period (m/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantState {
+    pub body: State,
+    pub rotor_speeds: [f64; 4],
+    pub gust: [f64; 3],
+}
+
+/// A plant ready to fly: the configuration with the vehicle it acts on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plant {
+    /// The vehicle as it flies (its mass includes the payload).
+    pub params: QuadParams,
+    pub config: PlantConfig,
+    pub uncertainty: bool,
+    h: f64,
+    substeps: usize,
+}
+
+/// Rigid body (12) and rotor speeds (4), integrated together.
+type Extended = SVector<f64, 16>;
+
+impl Plant {
+    /// The plant of vehicle `params` (as the controller knows it) with `config`, stepped once
+    /// per control period `h` by `substeps` RK4 steps.
+    pub fn new(
+        params: &QuadParams,
+        config: &PlantConfig,
+        uncertainty: bool,
+        h: f64,
+        substeps: usize,
+    ) -> Self {
+        Self {
+            params: QuadParams {
+                m: params.m + config.payload,
+                ..*params
+            },
+            config: *config,
+            uncertainty,
+            h,
+            substeps,
+        }
+    }
+
+    /// The state at the start of a flight from `s0`; the rotor speeds are set by the first
+    /// command ([`PlantState::rotor_speeds`] follows the commands from then on).
+    pub fn initial(&self, s0: &State) -> PlantState {
+        PlantState {
+            body: *s0,
+            rotor_speeds: [0.0; 4],
+            gust: self
+                .config
+                .air
+                .wind
+                .map(|w| w.first_gust())
+                .unwrap_or([0.0; 3]),
+        }
+    }
+
+    /// Integrate control period `k` (from `t = k h`) under the held control `u`, rotor
+    /// commands `rotor_commands` (ignored without actuators), disturbance `force` and `torque`.
+    pub fn step(
+        &self,
+        x: &PlantState,
+        k: u64,
+        u: &[f64; 4],
+        rotor_commands: &[f64; 4],
+        force: Vector3<f64>,
+        torque: Vector3<f64>,
+    ) -> PlantState {
+        let t = k as f64 * self.h;
+        let p = &self.params;
+        let gust = match &self.config.air.wind {
+            Some(w) => w.next_gust(&x.gust, k + 1, self.h),
+            None => x.gust,
+        };
+        if self.config.is_ideal() {
+            // The paper's plant, exactly as `Flight::plant_step` integrates it.
+            let ext = External {
+                force,
+                torque,
+                uncertainty: self.uncertainty,
+            };
+            let held = HeldInput::new(u, p, &ext);
+            let mut f = held.rhs(p);
+            return PlantState {
+                body: rk4_substeps(&mut f, t, &x.body, self.h, self.substeps),
+                rotor_speeds: x.rotor_speeds,
+                gust,
+            };
+        }
+        let air = self.config.air;
+        let v_wind = air
+            .wind
+            .map(|w| w.velocity(&x.gust))
+            .unwrap_or_else(Vector3::zeros);
+        let actuators = self.config.actuators;
+        let uncertainty = self.uncertainty;
+        let mut last_sine = (f64::NAN, 0.0);
+        let mut f = |t: f64, z: &Extended| -> Extended {
+            let s = State::from_fn(|i, _| z[i]);
+            let omega = [z[12], z[13], z[14], z[15]];
+            let trig = EulerTrig::new(&attitude(&s));
+            let applied = match &actuators {
+                Some(a) => a.thrust_and_tau(&omega, &trig, p),
+                None => *u,
+            };
+            // Eq. (12) subtracts D_xi; the drag is a force on the vehicle, so it enters with
+            // the opposite sign.
+            let ext = External {
+                force: force - air.drag_force(&velocity(&s), &v_wind),
+                torque,
+                uncertainty,
+            };
+            if uncertainty && t != last_sine.0 {
+                last_sine = (t, sin(t));
+            }
+            let ds =
+                HeldInput::new(&applied, p, &ext).derivative_with_trig(last_sine.1, &s, p, &trig);
+            let dw = match &actuators {
+                Some(a) => a.speed_rates(&omega, rotor_commands),
+                None => [0.0; 4],
+            };
+            Extended::from_fn(|i, _| if i < 12 { ds[i] } else { dw[i - 12] })
+        };
+        let z0 = Extended::from_fn(|i, _| {
+            if i < 12 {
+                x.body[i]
+            } else {
+                x.rotor_speeds[i - 12]
+            }
+        });
+        let z = rk4_substeps(&mut f, t, &z0, self.h, self.substeps);
+        let omega = [z[12], z[13], z[14], z[15]];
+        PlantState {
+            body: State::from_fn(|i, _| z[i]),
+            rotor_speeds: match &actuators {
+                Some(a) => a.clip(&omega),
+                None => omega,
+            },
+            gust,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::state_derivative;
+    use crate::mixer::Layout;
+
+    fn hummingbird() -> (QuadParams, Actuators) {
+        let p = QuadParams {
+            m: 0.5,
+            d: 0.17,
+            ixx: 3.65e-3,
+            iyy: 3.68e-3,
+            izz: 7.03e-3,
+            b: 5.57e-6,
+            kappa: 1.36e-7,
+            omega_max: 1500.0,
+            ..QuadParams::default()
+        };
+        let a = Actuators {
+            omega_min: 0.0,
+            omega_max: 1500.0,
+            motor_tau: 0.005,
+            layout: Layout::Plus,
+        };
+        (p, a)
+    }
+
+    fn rotor_plant(a: Actuators, rate_hz: f64, substeps: usize) -> Plant {
+        let (p, _) = hummingbird();
+        let config = PlantConfig {
+            actuators: Some(a),
+            ..PlantConfig::default()
+        };
+        Plant::new(&p, &config, false, 1.0 / rate_hz, substeps)
+    }
+
+    #[test]
+    fn hover_speeds_hold_a_hover() {
+        let (p, a) = hummingbird();
+        let plant = rotor_plant(a, 500.0, 1);
+        let hover = Actuators::hover_speed(&p);
+        assert!((hover - (p.m * p.g / (4.0 * p.b)).sqrt()).abs() < 1e-9);
+        let mut x = plant.initial(&State::zeros());
+        x.rotor_speeds = [hover; 4];
+        for k in 0..500 {
+            x = plant.step(
+                &x,
+                k,
+                &[0.0; 4],
+                &[hover; 4],
+                Vector3::zeros(),
+                Vector3::zeros(),
+            );
+        }
+        assert!(x.body.norm() < 1e-9, "drift {}", x.body.norm());
+        assert_eq!(x.rotor_speeds, [hover; 4]);
+    }
+
+    #[test]
+    fn a_motor_step_reaches_63_percent_after_one_time_constant() {
+        let (_, a) = hummingbird();
+        let a = Actuators {
+            motor_tau: 0.05,
+            ..a
+        };
+        let plant = rotor_plant(a, 1000.0, 1);
+        let mut x = plant.initial(&State::zeros());
+        x.rotor_speeds = [400.0; 4];
+        let cmd = [900.0; 4];
+        for k in 0..50 {
+            x = plant.step(&x, k, &[0.0; 4], &cmd, Vector3::zeros(), Vector3::zeros());
+        }
+        let reached = (x.rotor_speeds[0] - 400.0) / 500.0;
+        assert!(
+            (reached - (1.0 - (-1.0f64).exp())).abs() < 1e-6,
+            "{reached}"
+        );
+    }
+
+    #[test]
+    fn speeds_never_leave_their_limits() {
+        let (_, a) = hummingbird();
+        let a = Actuators {
+            omega_min: 100.0,
+            motor_tau: 0.001,
+            ..a
+        };
+        let plant = rotor_plant(a, 500.0, 1);
+        let mut x = plant.initial(&State::zeros());
+        x.rotor_speeds = [1400.0; 4];
+        for k in 0..200 {
+            let cmd = if k % 2 == 0 {
+                [a.omega_max; 4]
+            } else {
+                [a.omega_min; 4]
+            };
+            x = plant.step(&x, k, &[0.0; 4], &cmd, Vector3::zeros(), Vector3::zeros());
+            assert!(x.rotor_speeds.iter().all(|w| (100.0..=1500.0).contains(w)));
+        }
+    }
+
+    #[test]
+    fn rotors_at_the_commanded_speeds_make_the_commanded_wrench() {
+        // With the speeds the mixer asks for, the rotor plant's derivative is the ideal one.
+        let (p, a) = hummingbird();
+        for layout in [Layout::Plus, Layout::X] {
+            let a = Actuators { layout, ..a };
+            let mut s = State::zeros();
+            s.as_mut_slice().copy_from_slice(&[
+                0.1, 0.2, 1.0, 0.3, -0.25, 0.8, 0.5, -0.4, 0.1, 0.7, -0.3, 0.2,
+            ]);
+            let u = [5.3, 0.12, -0.08, 0.01];
+            let trig = EulerTrig::new(&attitude(&s));
+            let omega = a.commands(&u, &trig, &p);
+            assert!(omega.iter().all(|w| *w > 0.0 && *w < a.omega_max));
+            let applied = a.thrust_and_tau(&omega, &trig, &p);
+            let ideal = state_derivative(0.0, &s, &u, &p, &External::default());
+            let rotor = state_derivative(0.0, &s, &applied, &p, &External::default());
+            assert!((ideal - rotor).norm() < 1e-12 * ideal.norm(), "{layout:?}");
+            // And integrated over a period from the same state, the plants agree to O(h^2).
+            let x = PlantState {
+                body: s,
+                rotor_speeds: omega,
+                gust: [0.0; 3],
+            };
+            let ideal_plant = Plant::new(&p, &PlantConfig::default(), false, 0.002, 1);
+            let a0 = Actuators {
+                motor_tau: 0.0,
+                ..a
+            };
+            let rotor_plant = Plant::new(
+                &p,
+                &PlantConfig {
+                    actuators: Some(a0),
+                    ..PlantConfig::default()
+                },
+                false,
+                0.002,
+                1,
+            );
+            let zero = Vector3::zeros();
+            let one = ideal_plant.step(&x, 0, &u, &omega, zero, zero).body;
+            let two = rotor_plant.step(&x, 0, &u, &omega, zero, zero).body;
+            assert!((one - two).norm() < 1e-5, "{}", (one - two).norm());
+        }
+    }
+
+    #[test]
+    fn drag_brings_the_vehicle_to_the_wind_speed() {
+        let (p, _) = hummingbird();
+        let config = PlantConfig {
+            air: Air {
+                drag: [0.5, 0.5, 0.5],
+                wind: Some(Wind {
+                    mean: [3.0, -1.0, 0.0],
+                    gust_sd: [0.0; 3],
+                    gust_time: 1.0,
+                    seed: 0,
+                }),
+            },
+            ..PlantConfig::default()
+        };
+        let plant = Plant::new(&p, &config, false, 0.002, 1);
+        let mut x = plant.initial(&State::zeros());
+        let hover = [p.m * p.g, 0.0, 0.0, 0.0];
+        for k in 0..10_000 {
+            x = plant.step(&x, k, &hover, &[0.0; 4], Vector3::zeros(), Vector3::zeros());
+        }
+        // Time constant m / D = 1 s: after 20 s the vehicle drifts with the air.
+        assert!((x.body[6] - 3.0).abs() < 1e-6 && (x.body[7] + 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_payload_makes_the_vehicle_heavier_and_motor_lag_is_checked() {
+        let (p, a) = hummingbird();
+        let config = PlantConfig {
+            payload: 0.15,
+            ..PlantConfig::default()
+        };
+        let plant = Plant::new(&p, &config, false, 0.002, 1);
+        assert_eq!(plant.params.m, 0.65);
+        let mut x = plant.initial(&State::zeros());
+        x = plant.step(
+            &x,
+            0,
+            &[p.m * p.g, 0.0, 0.0, 0.0],
+            &[0.0; 4],
+            Vector3::zeros(),
+            Vector3::zeros(),
+        );
+        assert!(
+            x.body[8] < 0.0,
+            "a heavier vehicle sinks at the nominal hover thrust"
+        );
+        let fast = PlantConfig {
+            actuators: Some(Actuators {
+                motor_tau: 0.0005,
+                ..a
+            }),
+            ..PlantConfig::default()
+        };
+        assert_eq!(
+            fast.validate(0.002).unwrap_err().field(),
+            "actuators.motor_tau"
+        );
+        assert!(fast.validate(0.001).is_ok());
+    }
+}

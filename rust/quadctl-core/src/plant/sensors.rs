@@ -1,0 +1,86 @@
+//! What the controller sees of the state: the true 12-state, optionally one control period
+//! old, plus seeded Gaussian noise per component (docs/algorithm.md section 7).
+//!
+//! Component `c` (0..12) of the measurement taken at period `k` adds `sd[c] n(seed, 2k + c/6,
+//! c mod 6)`, with `n` the counter-based standard normal of [`standard_normal`].
+
+use crate::dynamics::State;
+use crate::error::non_negative;
+use crate::error::CoreError;
+use crate::noise::standard_normal;
+
+/// Measurement noise: standard deviation of each state component (its own unit) and seed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorNoise {
+    pub sd: [f64; 12],
+    pub seed: u64,
+}
+
+/// The measurement model; the default is a perfect, immediate measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sensors {
+    pub noise: Option<SensorNoise>,
+    /// The controller sees the state of the previous control period (the first period sees
+    /// the initial state).
+    pub delay: bool,
+}
+
+impl Sensors {
+    pub fn validate(&self) -> Result<Self, CoreError> {
+        if let Some(n) = &self.noise {
+            for v in n.sd {
+                non_negative("sensors.noise_sd", v)?;
+            }
+        }
+        Ok(*self)
+    }
+
+    /// Whether the controller sees exactly the state.
+    pub fn is_perfect(&self) -> bool {
+        self.noise.is_none() && !self.delay
+    }
+
+    /// The measurement of period `k`, given the state now and one period ago.
+    pub fn measure(&self, k: u64, now: &State, previous: &State) -> State {
+        let mut out = if self.delay { *previous } else { *now };
+        if let Some(n) = &self.noise {
+            for (c, v) in out.iter_mut().enumerate() {
+                if n.sd[c] != 0.0 {
+                    *v += n.sd[c] * standard_normal(n.seed, 2 * k + (c / 6) as u64, c % 6);
+                }
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn delay_and_noise() {
+        let now = State::from_fn(|i, _| i as f64);
+        let before = State::from_fn(|i, _| -(i as f64));
+        let perfect = Sensors::default();
+        assert!(perfect.is_perfect());
+        assert_eq!(perfect.measure(3, &now, &before), now);
+        let late = Sensors {
+            delay: true,
+            ..Sensors::default()
+        };
+        assert_eq!(late.measure(3, &now, &before), before);
+        let mut sd = [0.0; 12];
+        sd[3] = 0.01;
+        sd[11] = 0.2;
+        let noisy = Sensors {
+            noise: Some(SensorNoise { sd, seed: 5 }),
+            delay: false,
+        };
+        let m = noisy.measure(7, &now, &before);
+        assert_eq!(m[3], 3.0 + 0.01 * standard_normal(5, 14, 3));
+        assert_eq!(m[11], 11.0 + 0.2 * standard_normal(5, 15, 5));
+        assert_eq!(m[0], 0.0);
+        assert_eq!(noisy.measure(7, &now, &before), m);
+    }
+}
