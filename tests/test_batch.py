@@ -113,11 +113,12 @@ def test_sweep_resumes_from_its_chunk_files(tmp_path):
 
 
 def test_memory_per_flight_is_planned():
-    assert batch.bytes_per_flight(BASE, "full") == (BASE.steps + 1) * 353
-    assert batch.bytes_per_flight(BASE, 10) == (BASE.steps // 10 + 1) * 353
+    assert batch.bytes_per_flight(BASE, "full") == (BASE.steps + 1) * 417
+    assert batch.bytes_per_flight(BASE, 10) == (BASE.steps // 10 + 1) * 417
     assert batch.bytes_per_flight(BASE, "metrics") == 0
     full = quadctl.simulate(BASE)
     arrays = [full.t, full.state, full.reference, full.control, *full.diagnostics.values()]
+    arrays += [full.rotor_commands, full.rotor_speeds]
     assert sum(a.nbytes for a in arrays) == batch.bytes_per_flight(BASE, "full")
 
 

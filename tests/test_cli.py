@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+import quadctl
 from quadctl.cli import main
 
 
@@ -44,7 +45,9 @@ def test_run_a_users_file_with_the_reference_backend(tmp_path):
 def test_scenarios_lists_what_ships(capsys):
     assert main(["scenarios"]) == 0
     out = capsys.readouterr().out
-    assert [line.split()[0] for line in out.splitlines()] == ["paper-4.1", "paper-4.2", "paper-4.3"]
+    names = [line.split()[0] for line in out.splitlines()]
+    assert names == list(quadctl.scenarios())
+    assert {"paper-4.1", "paper-4.2", "paper-4.3", "crazyflie-helix", "hummingbird-wind"} <= set(names)
 
 
 def test_errors_are_messages_not_tracebacks(tmp_path, capsys):

@@ -432,7 +432,8 @@ def test_returns_every_documented_key_with_plain_types():
             assert isinstance(value, list) and isinstance(value[0], dict)
         elif isinstance(value, list):
             assert all(type(v) is float for v in value)
-            assert len(value) == (4 if key in ("control_effort", "chattering") else 3)
+            per_four = ("control_effort", "chattering", "rotor_at_min_share", "rotor_at_max_share")
+            assert len(value) == (4 if key in per_four else 3)
         else:
             assert type(value) is float
 

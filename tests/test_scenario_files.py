@@ -31,13 +31,17 @@ ZERO3 = (0.0, 0.0, 0.0)
 # ---------------------------------------------------------------------------------------------
 
 
-def test_builtin_list_has_the_three_examples_with_descriptions():
+def test_builtin_list_has_the_paper_examples_and_the_real_vehicles_with_descriptions():
     listing = builtin_scenarios()
-    assert list(listing) == ["paper-4.1", "paper-4.2", "paper-4.3"]
+    assert list(listing) == sorted(listing)
+    assert {"paper-4.1", "paper-4.2", "paper-4.3"} <= set(listing)
+    real = {"crazyflie-helix", "crazyflie-payload", "hummingbird-helix", "hummingbird-wind", "hummingbird-noise-1h"}
+    assert real <= set(listing)
     for name, description in listing.items():
         assert isinstance(description, str) and description
         assert "\n" not in description
-        assert description.startswith(f"Example {name[len('paper-') :]}")
+        if name.startswith("paper-"):
+            assert description.startswith(f"Example {name[len('paper-') :]}")
 
 
 def test_builtin_files_are_package_data_in_the_scenarios_folder():
@@ -128,7 +132,7 @@ def test_paper_4_3_helix():
 
 
 def test_unknown_builtin_name():
-    with pytest.raises(ScenarioError, match=r"paper-4\.4.*available: paper-4\.1, paper-4\.2, paper-4\.3"):
+    with pytest.raises(ScenarioError, match=r"paper-4\.4.*available: .*paper-4\.1, paper-4\.2, paper-4\.3"):
         builtin_scenario("paper-4.4")
 
 

@@ -17,15 +17,17 @@ from .controller import Controller
 from .errors import InternalError, ParameterError, QuadctlError, ScenarioError
 from .params import Gains, QuadParams
 from .result import SimResult
-from .scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
+from .scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Sensors, Waypoints, Wind
 from .scenario_files import builtin_scenario as scenario
 from .scenario_files import builtin_scenarios as scenarios
 from .scenario_files import load_scenario
 from .simulate import BACKENDS, CONTROLLERS, simulate
 from .trajectories import sample_reference
+from .vehicles import Actuators, Vehicle, vehicle, vehicles
 
 __all__ = [
     "__version__",
+    "Actuators",
     "Axis",
     "BACKENDS",
     "CONTROLLERS",
@@ -40,8 +42,11 @@ __all__ = [
     "QuadctlError",
     "Scenario",
     "ScenarioError",
+    "Sensors",
     "SimResult",
+    "Vehicle",
     "Waypoints",
+    "Wind",
     "batch",
     "dynamics",
     "metrics",
@@ -51,4 +56,6 @@ __all__ = [
     "scenario",
     "scenarios",
     "simulate",
+    "vehicle",
+    "vehicles",
 ]

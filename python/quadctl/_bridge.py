@@ -47,4 +47,21 @@ def flight_config(s: Scenario) -> dict[str, Any]:
         "rate_hz": s.rate_hz,
         "substeps": s.substeps,
         "duration": s.duration,
+        "actuators": None if s.actuators is None else s.actuators.as_dict(),
+        "payload": s.payload,
+        "drag": list(s.drag),
+        "wind": None if s.wind is None else _wind_config(s),
+        "sensors": None if s.sensors is None else _sensors_config(s),
     }
+
+
+def _wind_config(s: Scenario) -> dict[str, Any]:
+    w = s.wind
+    assert w is not None
+    return {"mean": list(w.mean), "gust_sd": list(w.gust_sd), "gust_time": w.gust_time, "seed": w.seed}
+
+
+def _sensors_config(s: Scenario) -> dict[str, Any]:
+    m = s.sensors
+    assert m is not None
+    return {"noise_sd": None if m.noise_sd is None else list(m.noise_sd), "seed": m.seed, "delay": m.delay}

@@ -35,9 +35,9 @@ __all__ = [
     "bytes_per_flight",
 ]
 
-STATE_BYTES_PER_SAMPLE = 8 * (1 + 12 + 12 + 4 + 3 + 1 + 2 + 3 + 6) + 1
-"""Bytes a recorded sample takes in a :class:`SimResult` (t, state, reference, control and
-diagnostics): 353."""
+STATE_BYTES_PER_SAMPLE = 8 * (1 + 12 + 12 + 4 + 3 + 1 + 2 + 3 + 6 + 4 + 4) + 1
+"""Bytes a recorded sample takes in a :class:`SimResult` (t, state, reference, control,
+diagnostics, rotor commands and speeds): 417."""
 
 
 def bytes_per_flight(scenario: Scenario, record: str | int = "full") -> int:
@@ -51,12 +51,18 @@ def bytes_per_flight(scenario: Scenario, record: str | int = "full") -> int:
 
 _AXES = ("x", "y", "z")
 _CONTROLS = ("T", "tau1", "tau2", "tau3")
-_VECTOR_LABELS = {"control_effort": _CONTROLS, "chattering": _CONTROLS}
+_ROTORS = ("1", "2", "3", "4")
+_VECTOR_LABELS = {
+    "control_effort": _CONTROLS,
+    "chattering": _CONTROLS,
+    "rotor_at_min_share": _ROTORS,
+    "rotor_at_max_share": _ROTORS,
+}
 
 
 def metrics_row(metrics: Mapping[str, Any]) -> dict[str, float]:
     """A flight's metrics as flat scalar columns: vectors become ``name_x`` (per axis) or
-    ``name_T``... (per control input), recovery times ``recovery_<channel>`` (inf: never
+    ``name_T``... (per control input), ``name_1``... (per rotor), recovery times ``recovery_<channel>`` (inf: never
     recovered, NaN: no such disturbance)."""
     row: dict[str, float] = {}
     for key, value in metrics.items():

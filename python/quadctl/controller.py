@@ -12,12 +12,14 @@ from ._bridge import gains_config, params_config
 from .errors import ParameterError
 from .params import Gains, QuadParams
 from .simulate import check_controller
+from .vehicles import Vehicle
+from .vehicles import vehicle as preset
 
 __all__ = ["Controller"]
 
 
 class Controller:
-    """``Controller(name, params=QuadParams(), gains=Gains(), rate_hz=1000)``.
+    """``Controller(name, vehicle=None, params=None, gains=None, rate_hz=None)``.
 
     ``update(t, state, reference) -> ndarray (4,)`` runs one control period of ``1 / rate_hz``
     seconds: ``state`` is the 12-state ``[x, y, z, phi, theta, psi, xd, yd, zd, phid, thetad,
@@ -25,24 +27,33 @@ class Controller:
     the output ``[T, tau1, tau2, tau3]`` (N, N m). Call it exactly once per period: its
     internal states (network weights, integrals, command filter) advance with every call.
     ``reset()`` returns it to its initial state; ``diagnostics()`` reports the last update.
+
+    ``vehicle`` (a :class:`~quadctl.Vehicle` or a preset name, default ``"paper"``) supplies the
+    mass, inertia and rotor data; ``params=`` overrides them. ``rate_hz`` defaults to 500 Hz for a
+    vehicle with rotors (the Crazyflie's attitude-loop rate) and 1000 Hz for the paper's ideal
+    plant; ``gains`` to the paper's.
     """
 
-    __slots__ = ("name", "params", "gains", "rate_hz", "_core", "update", "reset", "diagnostics")
+    __slots__ = ("name", "vehicle", "params", "gains", "rate_hz", "_core", "update", "reset", "diagnostics")
 
     def __init__(
         self,
         name: str = "rbfnn-intsmc",
+        vehicle: Vehicle | str | None = None,
         params: QuadParams | None = None,
         gains: Gains | None = None,
-        rate_hz: float = 1000.0,
+        rate_hz: float | None = None,
     ) -> None:
         self.name = check_controller(name)
-        self.params = QuadParams() if params is None else params
+        self.vehicle = preset("paper" if vehicle is None else vehicle)
+        self.params = self.vehicle.params if params is None else params
         self.gains = Gains() if gains is None else gains
         if not isinstance(self.params, QuadParams):
             raise ParameterError(f"params must be a QuadParams, got {type(self.params).__name__}")
         if not isinstance(self.gains, Gains):
             raise ParameterError(f"gains must be a Gains, got {type(self.gains).__name__}")
+        if rate_hz is None:
+            rate_hz = 1000.0 if self.vehicle.actuators is None else 500.0
         if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)):
             raise ParameterError(f"rate_hz must be a number > 0, got {rate_hz!r}")
         self.rate_hz = float(rate_hz)
@@ -56,4 +67,4 @@ class Controller:
         return self.update(t, state, reference)
 
     def __repr__(self) -> str:
-        return f"Controller({self.name!r}, rate_hz={self.rate_hz:g})"
+        return f"Controller({self.name!r}, vehicle={self.vehicle.name!r}, rate_hz={self.rate_hz:g})"

@@ -21,6 +21,7 @@ from .errors import ParameterError
 from .params import QuadParams
 from .result import SimResult
 from .scenario import CHANNELS, Scenario
+from .vehicles import Actuators
 
 __all__ = [
     "DEFAULT_TABLE_KEYS",
@@ -31,6 +32,7 @@ __all__ = [
     "metrics_table",
     "onsets_of",
     "rotor_squared_speeds",
+    "body_moments",
 ]
 
 Onsets = Mapping[str, float] | Iterable[Any]
@@ -69,6 +71,8 @@ METRIC_UNITS: dict[str, str] = {
     "rotor_infeasible_share": "1",
     "rotor_negative_share": "1",
     "rotor_over_limit_share": "1",
+    "rotor_at_min_share": "1",
+    "rotor_at_max_share": "1",
 }
 """The unit of each metric (vectors: the unit of every component; ``control_effort`` and
 ``chattering`` are in N-based units for ``T`` and N m-based units for the three torques)."""
@@ -135,21 +139,45 @@ def onsets_of(scenario: Scenario) -> list[tuple[str, float]]:
     return [(c, float(t)) for c, m, t in zip(CHANNELS, d.magnitude, d.onset, strict=True) if m != 0.0]
 
 
-def rotor_squared_speeds(control: object, params: QuadParams) -> np.ndarray:
+def body_moments(control: object, state: object) -> np.ndarray:
+    """``[T, M_b]`` (n, 4) from ``[T, tau]``: the body moment ``M_b = W^-T tau`` that makes the
+    generalized torque ``tau`` at each sample's attitude (docs/algorithm.md section 4)."""
+    u = _array("control", control, (4,))
+    x = _array("state", state, (12,))
+    sf, cf = np.sin(x[:, 3]), np.cos(x[:, 3])
+    st, ct = np.sin(x[:, 4]), np.cos(x[:, 4])
+    q = (u[:, 3] + st * u[:, 1]) / ct
+    return np.stack([u[:, 0], u[:, 1], cf * u[:, 2] + sf * q, cf * q - sf * u[:, 2]], axis=1)
+
+
+def rotor_squared_speeds(control: object, params: QuadParams, state: object = None, layout: str = "+") -> np.ndarray:
     """Squared rotor speeds ``Omega_i^2`` (rad^2/s^2, shape (n, 4)) from ``[T, tau1, tau2, tau3]``
-    by the closed-form inverse of the mixer, eq. (1) (docs/algorithm.md section 4).
+    by the closed-form inverse of the mixer, eq. (1), for the rotor ``layout`` (docs/algorithm.md
+    section 4). With ``state`` the torques are the generalized ``tau`` and are turned into body
+    moments at each sample's attitude first; without, they are taken as body moments.
 
     Negative values mean the command cannot be produced by any rotor speeds."""
-    u = _array("control", control, (4,))
+    u = _array("control", control, (4,)) if state is None else body_moments(control, state)
     b, kappa, d = params.b, params.kappa, params.d
     thrust = u[:, 0] / (4.0 * b)
-    roll = u[:, 1] / (2.0 * d * b)
-    pitch = u[:, 2] / (2.0 * d * b)
     yaw = u[:, 3] / (4.0 * kappa)
-    return np.stack(
-        [thrust + roll + yaw, thrust + pitch - yaw, thrust - roll + yaw, thrust - pitch - yaw],
-        axis=1,
-    )
+    if layout == "+":
+        roll = u[:, 1] / (2.0 * d * b)
+        pitch = u[:, 2] / (2.0 * d * b)
+        rotors = [thrust + roll + yaw, thrust + pitch - yaw, thrust - roll + yaw, thrust - pitch - yaw]
+    elif layout == "x":
+        arm = d * math.sqrt(0.5)
+        roll = u[:, 1] / (4.0 * arm * b)
+        pitch = u[:, 2] / (4.0 * arm * b)
+        rotors = [
+            thrust + roll - pitch + yaw,
+            thrust + roll + pitch - yaw,
+            thrust - roll + pitch + yaw,
+            thrust - roll - pitch - yaw,
+        ]
+    else:
+        raise ParameterError(f"metrics: layout must be '+' or 'x', got {layout!r}")
+    return np.stack(rotors, axis=1)
 
 
 # --------------------------------------------------------------------------------------------
@@ -224,6 +252,8 @@ def compute_metrics(
     final_window: float = 5.0,
     recovery_band: float = 0.05,
     transient: float = 5.0,
+    actuators: Actuators | None = None,
+    rotor_commands: object = None,
 ) -> dict[str, Any]:
     """The metrics of docs/metrics.md over one flight's arrays.
 
@@ -232,7 +262,10 @@ def compute_metrics(
     ``params`` supplies ``b, kappa, d, omega_max`` for the rotor metrics; ``onsets`` the
     disturbance onsets, as a mapping ``{channel: time}``, a sequence of ``(channel, time)``
     pairs or bare times. ``final_window`` (s), ``recovery_band`` (m) and ``transient`` (s) are
-    the parameters of the steady-state, recovery and after-transient metrics.
+    the parameters of the steady-state, recovery and after-transient metrics. ``actuators``
+    (the rotors' layout and limits; ``None``: the ``+`` layout of eq. (1) and ``[0,
+    params.omega_max]``) and ``rotor_commands (n, 4)`` (the recorded speed commands; ``None``:
+    the signed speeds the control needs) serve the rotor metrics.
 
     Returns a dict with the keys of :data:`METRIC_KEYS`: scalars as ``float``, per-axis or
     per-channel vectors as lists of ``float``, ``recovery`` as a list of dicts
@@ -269,11 +302,21 @@ def compute_metrics(
     after = tt >= transient
     final = tt >= tt[-1] - final_window
 
-    w = rotor_squared_speeds(u, params)
-    w_max = params.omega_max**2
+    layout = "+" if actuators is None else actuators.layout
+    omega_min = 0.0 if actuators is None else actuators.omega_min
+    omega_max = params.omega_max if actuators is None else actuators.omega_max
+    w = rotor_squared_speeds(u, params, x, layout)
+    w_max = omega_max**2
     negative = np.any(w < 0.0, axis=1)
     over = np.any(w > w_max, axis=1)
+    under = np.any(w < omega_min**2, axis=1)
     feasible_w = w[w >= 0.0]
+    if rotor_commands is None:
+        commands = np.sign(w) * np.sqrt(np.abs(w))
+    else:
+        commands = _array("rotor_commands", rotor_commands, (4,))
+        if len(commands) != n:
+            raise ParameterError(f"metrics: rotor_commands has {len(commands)} rows but t has {n} samples")
 
     m: dict[str, Any] = {
         "pos_rms": _rms_cols(ep),
@@ -306,9 +349,11 @@ def compute_metrics(
         "control_effort": _floats(np.sum(u * u, axis=0) * h),
         "chattering": _floats(np.sum(np.abs(np.diff(u, axis=0)), axis=0)),
         "rotor_speed_max": float(np.sqrt(np.max(feasible_w))) if feasible_w.size else math.nan,
-        "rotor_infeasible_share": float(np.mean(negative | over)),
+        "rotor_infeasible_share": float(np.mean(negative | over | under)),
         "rotor_negative_share": float(np.mean(negative)),
         "rotor_over_limit_share": float(np.mean(over)),
+        "rotor_at_min_share": _floats(np.mean(commands <= omega_min, axis=0)),
+        "rotor_at_max_share": _floats(np.mean(commands >= omega_max, axis=0)),
     }
     return m
 
@@ -327,6 +372,8 @@ def metrics_of(result: SimResult, **kw: Any) -> dict[str, Any]:
         result.scenario.params,
         onsets_of(result.scenario),
         **kw,
+        actuators=result.scenario.actuators,
+        rotor_commands=result.rotor_commands if len(result.rotor_commands) == len(result.t) else None,
     )
 
 

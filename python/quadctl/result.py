@@ -33,6 +33,10 @@ class SimResult:
     ``diagnostics``: ``f_hat (n, 3)`` the network's estimate of ``f`` (eq. 17), ``w_norm (n,)``
     the Frobenius norm of the weights, ``attitude_command (n, 2)`` the unfiltered ``phi_r,
     theta_r`` of eq. (25), ``eta_r_dd (n, 3)``, ``flags (n,)`` the clamp bits (``FLAG_*``).
+    ``rotor_commands (n, 4)`` and ``rotor_speeds (n, 4)`` (rad/s): the rotors' speed commands
+    and speeds on a vehicle with :class:`~quadctl.Actuators`; on the ideal plant both hold the
+    speeds that ``control`` needs at the vehicle's attitude, negative where its squared speed is
+    negative (no real rotor makes it).
     ``status`` is ``"completed"`` or ``"diverged"``; ``t_end`` the time of the last recorded
     sample; ``message`` says why a flight stopped early. ``metrics`` are computed over the full-rate
     flight (see docs/metrics.md).
@@ -50,6 +54,8 @@ class SimResult:
     t_end: float
     message: str = ""
     metrics: dict[str, Any] = field(default_factory=dict)
+    rotor_commands: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    rotor_speeds: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
 
     @property
     def completed(self) -> bool:

@@ -15,6 +15,7 @@ from typing import Union
 
 from .errors import ParameterError
 from .params import Gains, QuadParams, check_finite, check_positive
+from .vehicles import Actuators, Vehicle
 
 __all__ = [
     "Axis",
@@ -23,6 +24,8 @@ __all__ = [
     "Trajectory",
     "Disturbances",
     "Noise",
+    "Wind",
+    "Sensors",
     "Scenario",
     "CHANNELS",
 ]
@@ -142,10 +145,58 @@ class Noise:
             if v < 0:
                 raise ParameterError(f"Noise.sd[{c}] must be >= 0, got {v!r}")
         object.__setattr__(self, "sd", sd)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-            raise ParameterError(f"Noise.seed must be an integer, got {type(self.seed).__name__}")
-        if not 0 <= self.seed < 2**64:
-            raise ParameterError(f"Noise.seed must be in [0, 2^64), got {self.seed}")
+        _seed("Noise", self.seed)
+
+
+def _seed(owner: str, seed: object) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise ParameterError(f"{owner}.seed must be an integer, got {type(seed).__name__}")
+    if not 0 <= seed < 2**64:
+        raise ParameterError(f"{owner}.seed must be in [0, 2^64), got {seed}")
+    return seed
+
+
+@dataclass(frozen=True)
+class Wind:
+    """Wind (m/s, earth frame): ``mean`` plus gusts, a first-order Gauss-Markov process per axis
+    with standard deviation ``gust_sd`` and correlation time ``gust_time`` (s), drawn from the
+    counter-based generator with ``seed`` (docs/algorithm.md section 7). The wind acts through
+    the scenario's ``drag``: the force is ``-drag * (velocity - wind)``."""
+
+    mean: tuple[float, ...] = (0.0, 0.0, 0.0)
+    gust_sd: tuple[float, ...] = (0.0, 0.0, 0.0)
+    gust_time: float = 1.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mean", _vector("Wind", "mean", self.mean, 3))
+        gust_sd = _vector("Wind", "gust_sd", self.gust_sd, 3)
+        if any(v < 0 for v in gust_sd):
+            raise ParameterError(f"Wind.gust_sd must be >= 0 m/s, got {gust_sd}")
+        object.__setattr__(self, "gust_sd", gust_sd)
+        object.__setattr__(self, "gust_time", check_positive("Wind", "gust_time", self.gust_time))
+        _seed("Wind", self.seed)
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """What the controller sees: the state plus zero-mean Gaussian noise with standard deviation
+    ``noise_sd`` per state component (12, the state's units; ``None`` for none), drawn with
+    ``seed``; with ``delay`` the state of the previous control period (docs/algorithm.md 7)."""
+
+    noise_sd: tuple[float, ...] | None = None
+    seed: int = 0
+    delay: bool = False
+
+    def __post_init__(self) -> None:
+        if self.noise_sd is not None:
+            sd = _vector("Sensors", "noise_sd", self.noise_sd, 12)
+            if any(v < 0 for v in sd):
+                raise ParameterError(f"Sensors.noise_sd must be >= 0, got {sd}")
+            object.__setattr__(self, "noise_sd", sd)
+        _seed("Sensors", self.seed)
+        if not isinstance(self.delay, bool):
+            raise ParameterError("Sensors.delay must be true or false")
 
 
 @dataclass(frozen=True)
@@ -156,6 +207,13 @@ class Scenario:
     ``uncertainty`` switches the model uncertainty ``Delta_i = xi_i + xi_d_i + sin t`` of eq. (12).
     The controller runs at ``rate_hz`` with zero-order hold; the plant is integrated by RK4 with
     ``substeps`` steps per control period; the flight lasts ``duration`` seconds.
+
+    The vehicle: ``params`` (what the controller is told, too) and ``actuators`` (rotor limits
+    and motors; ``None``: the paper's ideal actuation, ``T`` and ``tau`` applied exactly),
+    named ``vehicle_name``; ``payload`` (kg) is carried on top of ``params.m`` without the
+    controller knowing. The air: linear ``drag`` (N s/m per earth axis) and ``wind``. What the
+    controller sees: ``sensors`` (``None``: the exact state). ``replace(vehicle=...)`` sets
+    ``params``, ``actuators`` and ``vehicle_name`` from a :class:`~quadctl.Vehicle` or preset name.
     """
 
     name: str
@@ -170,6 +228,12 @@ class Scenario:
     rate_hz: float = 1000.0
     substeps: int = 1
     description: str = ""
+    vehicle_name: str = "paper"
+    actuators: Actuators | None = None
+    payload: float = 0.0
+    drag: tuple[float, ...] = (0.0, 0.0, 0.0)
+    wind: Wind | None = None
+    sensors: Sensors | None = None
 
     MAX_SAMPLES = 100_000_000
 
@@ -205,6 +269,30 @@ class Scenario:
                 raise ParameterError(
                     f"Scenario.disturbances.onset[{c}] = {t} s is beyond the duration ({self.duration} s)"
                 )
+        if not isinstance(self.vehicle_name, str):
+            raise ParameterError("Scenario.vehicle_name must be a string")
+        if self.actuators is not None and not isinstance(self.actuators, Actuators):
+            raise ParameterError("Scenario.actuators must be an Actuators or None")
+        payload = check_finite("Scenario", "payload", self.payload)
+        if payload < 0:
+            raise ParameterError(f"Scenario.payload must be >= 0 kg, got {payload!r}")
+        object.__setattr__(self, "payload", payload)
+        drag = _vector("Scenario", "drag", self.drag, 3)
+        if any(v < 0 for v in drag):
+            raise ParameterError(f"Scenario.drag must be >= 0 N s/m on every axis, got {drag}")
+        object.__setattr__(self, "drag", drag)
+        if self.wind is not None and not isinstance(self.wind, Wind):
+            raise ParameterError("Scenario.wind must be a Wind or None")
+        if self.wind is not None and not any(drag):
+            raise ParameterError("Scenario.wind acts through drag: set Scenario.drag > 0 on some axis")
+        if self.sensors is not None and not isinstance(self.sensors, Sensors):
+            raise ParameterError("Scenario.sensors must be a Sensors or None")
+        a = self.actuators
+        if a is not None and a.motor_tau != 0.0 and a.motor_tau < 0.5 / (self.rate_hz * self.substeps):
+            raise ParameterError(
+                f"Scenario.actuators.motor_tau = {a.motor_tau:g} s is shorter than half the RK4 sub-step "
+                f"1 / (rate_hz substeps) = {1.0 / (self.rate_hz * self.substeps):g} s: raise substeps"
+            )
         phi, theta = self.initial_state[3], self.initial_state[4]
         if abs(phi) > 1.5 or abs(theta) > 1.5:
             raise ParameterError("Scenario.initial_state: |phi| and |theta| must be <= 1.5 rad (flight envelope)")
@@ -219,11 +307,25 @@ class Scenario:
         """Control period ``h = 1 / rate_hz`` (s)."""
         return 1.0 / self.rate_hz
 
+    @property
+    def vehicle(self) -> Vehicle:
+        """The vehicle flown: ``params`` and ``actuators`` under ``vehicle_name``."""
+        return Vehicle(self.vehicle_name or "vehicle", self.params, self.actuators)
+
     def replace(self, **changes: object) -> Scenario:
         """A copy with some fields changed, e.g. ``s.replace(duration=10, uncertainty=False)``.
 
-        ``params=`` and ``gains=`` also accept a dict of field changes, applied to the current ones.
+        ``params=`` and ``gains=`` also accept a dict of field changes, applied to the current ones;
+        ``vehicle=`` (a :class:`~quadctl.Vehicle` or a preset name) sets ``params``, ``actuators``
+        and ``vehicle_name`` together.
         """
+        if "vehicle" in changes:
+            from .vehicles import vehicle as preset
+
+            v = preset(changes.pop("vehicle"))  # type: ignore[arg-type]
+            changes.setdefault("params", v.params)
+            changes.setdefault("actuators", v.actuators)
+            changes.setdefault("vehicle_name", v.name)
         for key in ("params", "gains"):
             if isinstance(changes.get(key), dict):
                 current = getattr(self, key)

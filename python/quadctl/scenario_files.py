@@ -28,7 +28,8 @@ from typing import Any, NoReturn
 
 from .errors import ParameterError, ScenarioError
 from .params import Gains, QuadParams
-from .scenario import CHANNELS, Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
+from .scenario import CHANNELS, Axis, Disturbances, Harmonic, Noise, Scenario, Sensors, Waypoints, Wind
+from .vehicles import Actuators, vehicle, vehicles
 
 try:
     import tomllib
@@ -57,7 +58,13 @@ _TOP_KEYS = (
     "noise",
     "params",
     "gains",
+    "vehicle",
+    "air",
+    "sensors",
 )
+_VEHICLE_KEYS = ("preset", "name", "payload", "params", "actuators")
+_ACTUATOR_KEYS = ("omega_min", "omega_max", "motor_tau", "layout")
+_WIND_KEYS = ("mean", "gust_sd", "gust_time", "seed")
 _STATE_KEYS = ("position", "attitude", "velocity", "attitude_rate")
 _AXES = ("x", "y", "z", "psi")
 _AXIS_KEYS = ("offset", "rate", "a", "b")
@@ -202,13 +209,14 @@ class _Table:
             self.fail(f"{self.key(name)} = {_fmt(value)}" if name else self.path, f"is invalid: {exc}")
 
 
-def _read_overrides(top: _Table, name: str, cls: type) -> Any:
-    """``[params]`` / ``[gains]``: fields of QuadParams / Gains overridden by name."""
+def _read_overrides(top: _Table, name: str, cls: type, base: Any = None) -> Any:
+    """``[params]`` / ``[gains]``: fields of QuadParams / Gains overridden by name (of ``base``,
+    or of the defaults)."""
     names = tuple(f.name for f in dataclasses.fields(cls))
+    base = cls() if base is None else base
     table = top.table(name, names)
     if table is None:
-        return cls()
-    base = cls()
+        return base
     changes: dict[str, Any] = {}
     for key, value in table.data.items():
         if isinstance(value, list):
@@ -217,6 +225,84 @@ def _read_overrides(top: _Table, name: str, cls: type) -> Any:
         table.build(key, table.data[key], lambda key=key, value=value: dataclasses.replace(base, **{key: value}))
         changes[key] = value
     return table.build("", None, lambda: dataclasses.replace(base, **changes))
+
+
+def _read_vehicle(top: _Table) -> dict[str, Any]:
+    """``[vehicle]``: a preset and/or inline ``params`` and ``actuators``, the payload; or the
+    paper's ``[params]`` alone. Returns the Scenario fields it sets."""
+    table = top.table("vehicle", _VEHICLE_KEYS)
+    if table is None:
+        return {"params": _read_overrides(top, "params", QuadParams)}
+    if top.has("params"):
+        top.fail("params", "cannot stand beside [vehicle]: write the vehicle's parameters in [vehicle.params]")
+    base = None
+    if table.has("preset"):
+        name = table.string("preset")
+        if name not in vehicles():
+            table.value_error("preset", name, f"is not a vehicle preset (available: {', '.join(vehicles())})")
+        base = vehicle(name)
+    label = table.string("name", base.name if base is not None else "custom")
+    payload = table.number("payload", 0.0)
+    if payload < 0:
+        table.value_error("payload", payload, "must be >= 0 kg")
+    params = _read_overrides(table, "params", QuadParams, base.params if base is not None else None)
+    actuators = base.actuators if base is not None else None
+    raw = table.raw("actuators", None)
+    if raw is False:
+        actuators = None
+    elif raw is not None:
+        sub = table.table("actuators", _ACTUATOR_KEYS)
+        assert sub is not None
+        values = {} if actuators is None else actuators.as_dict()
+        for key in ("omega_min", "omega_max", "motor_tau"):
+            if sub.has(key):
+                values[key] = sub.number(key)
+        if sub.has("layout"):
+            values["layout"] = sub.string("layout")
+        if "omega_max" not in values:
+            sub.fail(sub.key("omega_max"), "is missing (required without a preset: the top rotor speed in rad/s)")
+        actuators = sub.build("", None, lambda: Actuators(**values))
+    return {"params": params, "actuators": actuators, "vehicle_name": label, "payload": payload}
+
+
+def _read_air(top: _Table) -> dict[str, Any]:
+    """``[air]``: ``drag`` (N s/m per earth axis) and ``[air.wind]``."""
+    table = top.table("air", ("drag", "wind"))
+    if table is None:
+        return {}
+    drag = table.vector("drag", 3, [0.0, 0.0, 0.0], what="[x, y, z] in N s/m")
+    if any(d < 0 for d in drag):
+        table.value_error("drag", list(drag), "must be >= 0 N s/m on every axis")
+    wind = None
+    sub = table.table("wind", _WIND_KEYS)
+    if sub is not None:
+        if not any(drag):
+            sub.fail(sub.path, "acts through drag: set air.drag > 0 on some axis")
+        mean = sub.vector("mean", 3, [0.0, 0.0, 0.0])
+        gust_sd = sub.vector("gust_sd", 3, [0.0, 0.0, 0.0])
+        gust_time = sub.number("gust_time", 1.0)
+        seed = sub.integer("seed", 0)
+        wind = sub.build("", None, lambda: Wind(mean=mean, gust_sd=gust_sd, gust_time=gust_time, seed=seed))
+    return {"drag": drag, "wind": wind}
+
+
+def _read_sensors(top: _Table) -> Sensors | None:
+    """``[sensors]``: noise standard deviations per state group (like ``[initial_state]``),
+    ``seed`` and ``delay``."""
+    table = top.table("sensors", (*_STATE_KEYS, "seed", "delay"))
+    if table is None:
+        return None
+    groups = [table.vector(key, 3, [0.0, 0.0, 0.0]) for key in _STATE_KEYS]
+    sd = tuple(v for g in groups for v in g)
+    for key, g in zip(_STATE_KEYS, groups, strict=True):
+        if any(v < 0 for v in g):
+            table.value_error(key, list(g), "must be >= 0 (standard deviations)")
+    seed = table.integer("seed", 0)
+    if seed < 0:
+        table.value_error("seed", seed, "must be >= 0")
+    delay = table.boolean("delay", False)
+    noise_sd = sd if any(sd) else None
+    return table.build("", None, lambda: Sensors(noise_sd=noise_sd, seed=seed, delay=delay))
 
 
 def _read_trajectory(top: _Table) -> Harmonic | Waypoints:
@@ -331,7 +417,9 @@ def _read(data: dict[str, Any], source: str, default_name: str) -> Scenario:
     trajectory = _read_trajectory(top)
     disturbances = _read_disturbances(top, duration)
     noise = _read_noise(top)
-    params = _read_overrides(top, "params", QuadParams)
+    plant = _read_vehicle(top)
+    plant.update(_read_air(top))
+    sensors = _read_sensors(top)
     gains = _read_overrides(top, "gains", Gains)
     try:
         return Scenario(
@@ -340,8 +428,9 @@ def _read(data: dict[str, Any], source: str, default_name: str) -> Scenario:
             trajectory=trajectory,
             initial_state=position + attitude + velocity + attitude_rate,
             duration=duration,
-            params=params,
             gains=gains,
+            sensors=sensors,
+            **plant,
             disturbances=disturbances,
             uncertainty=uncertainty,
             noise=noise,
@@ -497,7 +586,31 @@ def scenario_to_toml(scenario: Scenario) -> str:
         ]
     if s.noise is not None:
         lines += ["", "[noise]", f"sd = {v(s.noise.sd)}", f"seed = {v(s.noise.seed)}"]
-    for title, obj in (("params", s.params), ("gains", s.gains)):
+    sections: list[tuple[str, Any]] = [("gains", s.gains)]
+    if s.vehicle_name == "paper" and s.actuators is None and s.payload == 0.0:
+        sections.insert(0, ("params", s.params))
+    else:
+        lines += ["", "[vehicle]", f"name = {v(s.vehicle_name)}", f"payload = {v(s.payload)}"]
+        if s.actuators is None:
+            lines.append("actuators = false")
+        changed = _overrides(s.params)
+        if changed:
+            lines += ["", "[vehicle.params]"] + [f"{k} = {v(x)}" for k, x in changed.items()]
+        if s.actuators is not None:
+            lines += ["", "[vehicle.actuators]"] + [f"{k} = {v(x)}" for k, x in s.actuators.as_dict().items()]
+    if any(s.drag):
+        lines += ["", "[air]", f"drag = {v(s.drag)}"]
+        if s.wind is not None:
+            w = s.wind
+            lines += ["", "[air.wind]", f"mean = {v(w.mean)}", f"gust_sd = {v(w.gust_sd)}"]
+            lines += [f"gust_time = {v(w.gust_time)}", f"seed = {v(w.seed)}"]
+    if s.sensors is not None:
+        m = s.sensors
+        lines += ["", "[sensors]"]
+        if m.noise_sd is not None:
+            lines += [f"{key} = {v(m.noise_sd[3 * i : 3 * i + 3])}" for i, key in enumerate(_STATE_KEYS)]
+        lines += [f"seed = {v(m.seed)}", f"delay = {v(m.delay)}"]
+    for title, obj in sections:
         changed = _overrides(obj)
         if changed:
             lines += ["", f"[{title}]"] + [f"{k} = {v(x)}" for k, x in changed.items()]

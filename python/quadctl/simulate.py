@@ -20,6 +20,7 @@ BACKENDS = ("rust", "reference")
 """``rust``: the compiled core. ``reference``: the pure-Python implementation that checks it."""
 
 _DIAGNOSTICS = ("f_hat", "w_norm", "attitude_command", "eta_r_dd", "flags", "noise")
+_ROTORS = ("rotor_commands", "rotor_speeds")
 
 
 def check_controller(controller: object) -> str:
@@ -68,7 +69,14 @@ def simulate(
 
     raw = reference_simulate(scenario, controller)
     raw["metrics"] = compute_metrics(
-        raw["t"], raw["state"], raw["reference"], raw["control"], scenario.params, onsets_of(scenario)
+        raw["t"],
+        raw["state"],
+        raw["reference"],
+        raw["control"],
+        scenario.params,
+        onsets_of(scenario),
+        actuators=scenario.actuators,
+        rotor_commands=raw["rotor_commands"],
     )
     if every != 1:
         raw = _decimate(raw, every)
@@ -92,6 +100,8 @@ def _to_result(scenario: Scenario, controller: str, backend: str, raw: dict[str,
         reference=raw["reference"],
         control=raw["control"],
         diagnostics={k: raw[k] for k in _DIAGNOSTICS},
+        rotor_commands=raw["rotor_commands"],
+        rotor_speeds=raw["rotor_speeds"],
         status=raw["status"],
         t_end=float(raw["t_end"]),
         message=raw["message"],
@@ -101,6 +111,7 @@ def _to_result(scenario: Scenario, controller: str, backend: str, raw: dict[str,
 
 _WIDTHS = {"t": 0, "state": 12, "reference": 12, "control": 4, "f_hat": 3, "w_norm": 0}
 _WIDTHS.update({"attitude_command": 2, "eta_r_dd": 3, "flags": 0, "noise": 6})
+_WIDTHS.update({"rotor_commands": 4, "rotor_speeds": 4})
 
 
 def _empty_arrays() -> dict[str, np.ndarray]:

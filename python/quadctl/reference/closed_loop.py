@@ -29,6 +29,7 @@ from .controllers import make_controller
 from .dynamics import state_derivative
 from .integrator import rk4_period
 from .noise import noise_block
+from .plant import RotorPlant, first_gust, measure, next_gust, rotor_commands, rotor_squared_speeds, signed_speeds
 from .trajectory import make_sampler
 
 __all__ = ["ENVELOPE", "envelope_violation", "disturbance_steps", "held_plant", "simulate"]
@@ -92,11 +93,12 @@ def simulate(scenario: Scenario, controller_name: str) -> dict:
     ``w_norm (n,)``, ``attitude_command (n, 2)`` (unfiltered ``phi_c, theta_c``), ``eta_r_dd (n, 3)``,
     ``flags (n,)`` uint8, ``noise (n, 6)`` (N, N m, scaled by ``sd``: the noise applied over the
     period that follows each sample; zero in the last row of a completed flight and when there is
-    no noise), ``status`` (``"completed"`` or ``"diverged"``), ``t_end`` (time of the last recorded
-    sample) and ``message`` (empty when completed).
+    no noise), ``rotor_commands (n, 4)`` and ``rotor_speeds (n, 4)`` (rad/s; on the ideal plant
+    the signed speeds the control needs at the vehicle's attitude), ``status`` (``"completed"``
+    or ``"diverged"``), ``t_end`` (time of the last recorded sample) and ``message`` (empty when
+    completed).
     """
     controller = make_controller(controller_name, scenario.params, scenario.gains, scenario.rate_hz)
-    params = scenario.params
     with_uncertainty = scenario.uncertainty
     h = scenario.period
     n_periods = scenario.steps
@@ -120,15 +122,28 @@ def simulate(scenario: Scenario, controller_name: str) -> dict:
     command_rec = np.zeros((n_max, 2))
     eta_r_dd_rec = np.zeros((n_max, 3))
     flags_rec = np.zeros(n_max, dtype=np.uint8)
+    rotor_cmd_rec = np.zeros((n_max, 4))
+    rotor_speed_rec = np.zeros((n_max, 4))
+
+    # The plant beyond the paper's (algorithm.md sections 3, 4, 7).
+    actuators = scenario.actuators
+    ideal = actuators is None and not any(scenario.drag)
+    plant = RotorPlant(scenario)
+    wind = scenario.wind
+    gust = first_gust(wind) if wind is not None else [0.0, 0.0, 0.0]
+    sensors = scenario.sensors
+    omega = np.zeros(4)
 
     status, message = "completed", ""
     n_rec = 0
     s = np.array(scenario.initial_state, dtype=float)
+    previous = s.copy()
     controller.reset()
     for k in range(n_periods + 1):
         t = k * h
         r = reference_at(t)
-        u = controller.update(t, s, r)
+        seen = s if sensors is None else measure(sensors, k, s, previous)
+        u = controller.update(t, seen, r)
         if not np.all(np.isfinite(u)):
             status = "diverged"
             message = f"non-finite control output at t = {t:.6g} s (sample not recorded)"
@@ -146,6 +161,16 @@ def simulate(scenario: Scenario, controller_name: str) -> dict:
         command_rec[k] = (controller.phi_c, controller.theta_c)
         eta_r_dd_rec[k] = controller.eta_r_dd
         flags_rec[k] = controller.flags
+        if actuators is None:
+            speeds = signed_speeds(rotor_squared_speeds("+", u, s[3:6], scenario.params))
+            rotor_cmd_rec[k] = speeds
+            rotor_speed_rec[k] = speeds
+        else:
+            commands = rotor_commands(actuators, u, seen[3:6], scenario.params)
+            if actuators.motor_tau == 0.0 or k == 0:
+                omega = np.array(commands)
+            rotor_cmd_rec[k] = commands
+            rotor_speed_rec[k] = omega
         n_rec = k + 1
         if k == n_periods:
             break
@@ -154,8 +179,19 @@ def simulate(scenario: Scenario, controller_name: str) -> dict:
         steps = disturbance_steps(scenario, t)
         if has_noise:
             steps = [steps[c] + noise_rows[k][c] for c in range(6)]
-        rhs = held_plant(params, u, steps[0:3], steps[3:6], with_uncertainty)
-        s = rk4_period(rhs, t, s, h, substeps)
+        previous = s
+        if ideal:
+            rhs = held_plant(plant.params, u, steps[0:3], steps[3:6], with_uncertainty)
+            s = rk4_period(rhs, t, s, h, substeps)
+        else:
+            wind_velocity = [0.0] * 3 if wind is None else [wind.mean[i] + gust[i] for i in range(3)]
+            held_commands = rotor_cmd_rec[k] if actuators is not None else np.zeros(4)
+            f = plant.rhs(u, held_commands, steps[0:3], steps[3:6], wind_velocity)
+            z = rk4_period(f, t, np.concatenate([s, omega]), h, substeps)
+            s = z[:12]
+            omega = z[12:] if actuators is None else np.clip(z[12:], actuators.omega_min, actuators.omega_max)
+        if wind is not None:
+            gust = next_gust(wind, gust, k + 1, h)
         violation = envelope_violation(s)
         if violation:
             status = "diverged"
@@ -173,6 +209,8 @@ def simulate(scenario: Scenario, controller_name: str) -> dict:
         "eta_r_dd": eta_r_dd_rec[:n_rec].copy(),
         "flags": flags_rec[:n_rec].copy(),
         "noise": noise[:n_rec].copy(),
+        "rotor_commands": rotor_cmd_rec[:n_rec].copy(),
+        "rotor_speeds": rotor_speed_rec[:n_rec].copy(),
         "status": status,
         "t_end": float(t_rec[n_rec - 1]) if n_rec > 0 else 0.0,
         "message": message,

@@ -1,0 +1,123 @@
+"""Vehicles: a quadrotor's rigid body and rotor coefficients (:class:`QuadParams`) with its
+rotors' limits and motors (:class:`Actuators`), and the presets quadctl ships.
+
+The presets live in the Rust core (``quadctl_core::vehicle``, so that firmware built from the
+core has them too) and are read from it here; ``docs/vehicles.md`` gives the source of every
+number. Build your own with ``Vehicle("mine", QuadParams(...), Actuators(...))``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, fields
+
+from . import _core
+from .errors import ParameterError
+from .params import QuadParams, check_finite, check_positive
+
+__all__ = ["Actuators", "Vehicle", "LAYOUTS", "vehicle", "vehicles"]
+
+LAYOUTS = ("+", "x")
+"""Rotor layouts: ``"+"`` rotors on the body axes (the paper's eq. 1), ``"x"`` between them."""
+
+
+@dataclass(frozen=True)
+class Actuators:
+    """Four rotors with speed limits and first-order motors.
+
+    Each rotor makes thrust ``b w^2`` and yaw torque ``kappa w^2`` (the vehicle's
+    :class:`QuadParams` ``b``, ``kappa``, arm ``d``); its speed ``w`` (rad/s) follows the
+    command through ``w_dot = (w_cmd - w) / motor_tau`` (``motor_tau = 0``: at once) and stays in
+    ``[omega_min, omega_max]``. ``layout`` places the rotors (:data:`LAYOUTS`).
+    """
+
+    omega_max: float
+    omega_min: float = 0.0
+    motor_tau: float = 0.0
+    layout: str = "+"
+
+    def __post_init__(self) -> None:
+        omega_max = check_positive("Actuators", "omega_max", self.omega_max)
+        omega_min = check_finite("Actuators", "omega_min", self.omega_min)
+        if not 0.0 <= omega_min < omega_max:
+            raise ParameterError(
+                f"Actuators.omega_min must be in [0, omega_max = {omega_max:g}) rad/s, got {omega_min!r}"
+            )
+        motor_tau = check_finite("Actuators", "motor_tau", self.motor_tau)
+        if motor_tau < 0.0:
+            raise ParameterError(f"Actuators.motor_tau must be >= 0 s (0: no lag), got {motor_tau!r}")
+        if self.layout not in LAYOUTS:
+            raise ParameterError(
+                f"Actuators.layout must be one of {', '.join(map(repr, LAYOUTS))}, got {self.layout!r}"
+            )
+        object.__setattr__(self, "omega_max", omega_max)
+        object.__setattr__(self, "omega_min", omega_min)
+        object.__setattr__(self, "motor_tau", motor_tau)
+
+    def as_dict(self) -> dict[str, object]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A quadrotor: ``params`` (mass, inertia, arm, rotor coefficients) and ``actuators``
+    (rotor limits and motors; ``None`` for the paper's ideal actuation, where ``T`` and ``tau``
+    are applied exactly)."""
+
+    name: str
+    params: QuadParams
+    actuators: Actuators | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ParameterError("Vehicle.name must be a non-empty string")
+        if not isinstance(self.params, QuadParams):
+            raise ParameterError(f"Vehicle.params must be a QuadParams, got {type(self.params).__name__}")
+        if self.actuators is not None and not isinstance(self.actuators, Actuators):
+            raise ParameterError(f"Vehicle.actuators must be an Actuators or None, got {type(self.actuators).__name__}")
+
+    @property
+    def hover_speed(self) -> float:
+        """Rotor speed that holds the vehicle's weight, ``sqrt(m g / 4 b)`` (rad/s)."""
+        p = self.params
+        return math.sqrt(p.m * p.g / (4.0 * p.b))
+
+    @property
+    def thrust_to_weight(self) -> float:
+        """Largest total thrust over weight, ``4 b omega_max^2 / (m g)`` (inf without limits)."""
+        if self.actuators is None:
+            return math.inf
+        p = self.params
+        return 4.0 * p.b * self.actuators.omega_max**2 / (p.m * p.g)
+
+
+def _presets() -> dict[str, Vehicle]:
+    out = {}
+    for raw in _core.vehicle_presets():
+        act = raw["actuators"]
+        out[raw["name"]] = Vehicle(
+            name=raw["name"],
+            params=QuadParams(**raw["params"]),
+            actuators=None if act is None else Actuators(**act),
+        )
+    return out
+
+
+_PRESETS = _presets()
+
+
+def vehicles() -> tuple[str, ...]:
+    """The names of the vehicle presets (``docs/vehicles.md``)."""
+    return tuple(_PRESETS)
+
+
+def vehicle(name: str) -> Vehicle:
+    """The vehicle preset called ``name``: ``paper``, ``crazyflie``, ``hummingbird``, ``px4-sih``, ``x500``."""
+    if isinstance(name, Vehicle):
+        return name
+    if not isinstance(name, str) or name not in _PRESETS:
+        hint = difflib.get_close_matches(str(name), list(_PRESETS), n=1)
+        did_you_mean = f"; did you mean {hint[0]!r}?" if hint else ""
+        raise ParameterError(f"vehicle must be one of {', '.join(_PRESETS)}, got {name!r}{did_you_mean}")
+    return _PRESETS[name]
