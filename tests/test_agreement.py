@@ -4,6 +4,8 @@ and closed loop, written independently from docs/algorithm.md, must agree to wit
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -105,6 +107,66 @@ def test_streaming_metrics_match_the_numpy_definitions(fly, scenario, controller
     from quadctl.metrics import metrics_of
 
     r = fly(scenario, controller, "rust")
+    streamed, defined = _flat(r.metrics), _flat(metrics_of(r))
+    assert streamed.keys() == defined.keys()
+    for key, v in defined.items():
+        assert streamed[key] == pytest.approx(v, rel=1e-10, abs=1e-14, nan_ok=True), key
+
+
+def _every_plant_feature(scenario: quadctl.Scenario) -> quadctl.Scenario:
+    """``scenario`` on a rotor plant with every option the plant has: x-layout rotors with an
+    idle speed and motor lag, an unknown payload, drag, gusty wind, noisy and late sensors."""
+    return scenario.replace(
+        duration=3.0,
+        rate_hz=500.0,
+        disturbances=quadctl.Disturbances(),
+        actuators=quadctl.Actuators(omega_max=1500.0, omega_min=50.0, motor_tau=0.01, layout="x"),
+        payload=0.05,
+        drag=(0.1, 0.1, 0.2),
+        wind=quadctl.Wind(mean=(1.0, -0.5, 0.0), gust_sd=(0.5, 0.5, 0.2), gust_time=1.0, seed=3),
+        sensors=quadctl.Sensors(noise_sd=(0.002,) * 3 + (0.001,) * 3 + (0.01,) * 3 + (0.005,) * 3, seed=5, delay=True),
+        # Gains that stay inside these rotors' limits (the paper's torque gains do not).
+        gains={
+            "rho_n": 0.2,
+            "rho_w": 0.5,
+            "k_w": 15.0,
+            "k_n": 8.0,
+            "filter_wn": 30.0,
+            "adapt": 5.0,
+            "lam": 1.0,
+            "kv": 4.0,
+        },
+    )
+
+
+@pytest.mark.parametrize("controller", ["rbfnn-intsmc", "pd-intsmc", "intbs-nlhinf"])
+@pytest.mark.parametrize("layout", ["x", "+"])
+def test_rust_matches_reference_on_the_rotor_plant(controller, layout):
+    sc = _every_plant_feature(quadctl.scenario("paper-4.3"))
+    sc = sc.replace(actuators=dataclasses.replace(sc.actuators, layout=layout))
+    rust = quadctl.simulate(sc, controller=controller)
+    ref = quadctl.simulate(sc, controller=controller, backend="reference")
+    assert rust.status == ref.status
+    assert rust.t.shape == ref.t.shape
+    assert np.abs(rust.state[:, :6] - ref.state[:, :6]).max() < TOLERANCE
+    # Rotor speeds are of order 1000 rad/s.
+    scale = sc.actuators.omega_max
+    assert np.abs(rust.rotor_speeds - ref.rotor_speeds).max() < scale * TOLERANCE
+    assert np.abs(rust.rotor_commands - ref.rotor_commands).max() < scale * TOLERANCE
+    assert np.abs(rust.control - ref.control).max() < 1e3 * TOLERANCE
+    streamed, defined = _flat(rust.metrics), _flat(ref.metrics)
+    for key, v in defined.items():
+        assert streamed[key] == pytest.approx(v, rel=1e-7, abs=1e-9, nan_ok=True), key
+
+
+@pytest.mark.parametrize("layout", ["x", "+"])
+def test_streaming_metrics_match_the_numpy_definitions_on_the_rotor_plant(layout):
+    from quadctl.metrics import metrics_of
+
+    sc = _every_plant_feature(quadctl.scenario("paper-4.3"))
+    sc = sc.replace(actuators=dataclasses.replace(sc.actuators, layout=layout))
+    r = quadctl.simulate(sc, controller="pd-intsmc")
+    assert r.completed and max(r.metrics["rotor_at_min_share"]) > 0
     streamed, defined = _flat(r.metrics), _flat(metrics_of(r))
     assert streamed.keys() == defined.keys()
     for key, v in defined.items():
