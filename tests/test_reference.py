@@ -17,6 +17,8 @@ from quadctl.errors import ParameterError
 from quadctl.params import Gains, QuadParams
 from quadctl.reference import (
     CONTROLLERS,
+    body_moment_to_tau,
+    body_rate_matrix,
     coriolis_matrix,
     inverse_mixer,
     make_controller,
@@ -25,6 +27,7 @@ from quadctl.reference import (
     rotation_matrix,
     simulate,
     state_derivative,
+    tau_to_body_moment,
     thrust_direction,
     uncertainty,
 )
@@ -131,6 +134,32 @@ def test_mass_matrix_is_w_transpose_i_w_with_the_documented_determinant(seed):
     np.testing.assert_allclose(m, m.T, atol=0.0)
     assert np.linalg.det(m) == pytest.approx(P.ixx * P.iyy * P.izz * math.cos(theta) ** 2, rel=1e-10)
     assert np.all(np.linalg.eigvalsh(m) > 0.0)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_body_rate_matrix_gives_the_rotation_rate_in_the_body_frame(seed):
+    """The definition of the body rates: ``[omega_b]x = R^T dR/dt``, here along ``eta + t eta_d``."""
+    eta, eta_d = random_rotational_state(seed)
+    step = 1e-6
+    r_dot = (rotation_matrix(eta + step * eta_d) - rotation_matrix(eta - step * eta_d)) / (2.0 * step)
+    skew = rotation_matrix(eta).T @ r_dot
+    np.testing.assert_allclose(skew, -skew.T, atol=1e-9)
+    omega = np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
+    # Central difference with step 1e-6 on entries of order 1: good to ~1e-10.
+    np.testing.assert_allclose(body_rate_matrix(eta) @ eta_d, omega, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_body_moment_and_generalized_torque_round_trip(seed):
+    eta, eta_d = random_rotational_state(seed)
+    m_b = np.random.default_rng(100 + seed).uniform(-1.0, 1.0, 3)
+    w = body_rate_matrix(eta)
+    tau = body_moment_to_tau(eta, m_b)
+    np.testing.assert_allclose(tau, w.T @ m_b, atol=1e-16)
+    # cond(W) ~ 1 / cos(theta) <= 3 here: the round trip is exact to a few ulps.
+    np.testing.assert_allclose(tau_to_body_moment(eta, tau), m_b, atol=1e-15)
+    # The power of a moment is the same in both coordinates: tau . eta_d = M_b . omega_b.
+    assert tau @ eta_d == pytest.approx(m_b @ (w @ eta_d), abs=1e-14)
 
 
 @pytest.mark.parametrize("seed", range(8))

@@ -12,12 +12,15 @@ Modules: :mod:`.dynamics` (eqs. 1, 2, 6, 9, 10, 12, 26), :mod:`.integrator` (RK4
 from .closed_loop import simulate
 from .controllers import CONTROLLERS, make_controller
 from .dynamics import (
+    body_moment_to_tau,
+    body_rate_matrix,
     coriolis_matrix,
     inverse_mixer,
     mass_matrix,
     mixer,
     rotation_matrix,
     state_derivative,
+    tau_to_body_moment,
     thrust_direction,
     uncertainty,
 )
@@ -31,6 +34,9 @@ __all__ = [
     "CONTROLLERS",
     "rotation_matrix",
     "thrust_direction",
+    "body_rate_matrix",
+    "body_moment_to_tau",
+    "tau_to_body_moment",
     "mass_matrix",
     "coriolis_matrix",
     "uncertainty",

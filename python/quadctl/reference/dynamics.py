@@ -1,6 +1,8 @@
 """The quadrotor plant: rotor mixer, rotation, inertia and Coriolis matrices, equations of motion.
 
 Paper equations (1), (2), (6), (9), (10), (12) and (26); docs/algorithm.md sections 3 and 4.
+``W(eta)`` (Euler rates to body rates) converts between the body moment ``M_b`` of rotors and
+geometric controllers and the generalized torque ``tau = W^T M_b`` that eq. (26) takes.
 The Coriolis matrix, which the paper leaves to its reference [27], is the Raffo/Luukkonen form
 written out in ``paper-notes.md``.
 
@@ -28,6 +30,9 @@ __all__ = [
     "STATE_SIZE",
     "rotation_matrix",
     "thrust_direction",
+    "body_rate_matrix",
+    "body_moment_to_tau",
+    "tau_to_body_moment",
     "mass_matrix",
     "coriolis_matrix",
     "uncertainty",
@@ -66,6 +71,27 @@ def _thrust_direction(phi: float, theta: float, psi: float) -> tuple[float, floa
     sth, cth = math.sin(theta), math.cos(theta)
     sps, cps = math.sin(psi), math.cos(psi)
     return (cps * sth * cph + sps * sph, sps * sth * cph - cps * sph, cth * cph)
+
+
+def body_rate_matrix(eta: Sequence[float]) -> np.ndarray:
+    """``W(eta)``, with ``omega_b = W eta_d``: the body rates of the Euler rates (the inverse of eq. 3's ``W_BE``).
+
+    ``M(eta) = W^T I W`` (eq. 10).
+    """
+    phi, theta = float(eta[0]), float(eta[1])
+    sph, cph = math.sin(phi), math.cos(phi)
+    sth, cth = math.sin(theta), math.cos(theta)
+    return np.array([[1.0, 0.0, -sth], [0.0, cph, sph * cth], [0.0, -sph, cph * cth]])
+
+
+def body_moment_to_tau(eta: Sequence[float], m_b: Sequence[float]) -> np.ndarray:
+    """The generalized torque ``tau = W(eta)^T M_b`` (what eq. 26 takes) of the body moment ``M_b``."""
+    return body_rate_matrix(eta).T @ np.asarray(m_b, dtype=float)
+
+
+def tau_to_body_moment(eta: Sequence[float], tau: Sequence[float]) -> np.ndarray:
+    """The body moment ``M_b = W(eta)^-T tau`` of the generalized torque ``tau`` (a 3x3 solve)."""
+    return np.linalg.solve(body_rate_matrix(eta).T, np.asarray(tau, dtype=float))
 
 
 def _mass_rows(phi: float, theta: float, p: QuadParams) -> list[list[float]]:
@@ -115,7 +141,7 @@ def _coriolis_rows(
 
 
 def mass_matrix(eta: Sequence[float], params: QuadParams) -> np.ndarray:
-    """Inertia matrix ``M(eta) = W^-T I W^-1`` of the Euler-angle coordinates, eq. (10).
+    """Inertia matrix ``M(eta) = W^T I W`` of the Euler-angle coordinates, eq. (10) (``W`` of :func:`body_rate_matrix`).
 
     Symmetric positive definite, ``det M = ixx iyy izz cos^2(theta)`` (algorithm.md section 3).
     """

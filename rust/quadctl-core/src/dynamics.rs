@@ -80,6 +80,72 @@ impl EulerTrig {
         Vector3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf)
     }
 
+    /// The full rotation `R_BE` of eq. (2); see [`rotation_matrix`].
+    #[inline]
+    pub fn rotation_matrix(&self) -> Matrix3<f64> {
+        let Self {
+            sf,
+            cf,
+            st,
+            ct,
+            sp,
+            cp,
+        } = *self;
+        Matrix3::new(
+            cp * ct,
+            cp * st * sf - sp * cf,
+            cp * st * cf + sp * sf,
+            sp * ct,
+            sp * st * sf + cp * cf,
+            sp * st * cf - cp * sf,
+            -st,
+            ct * sf,
+            ct * cf,
+        )
+    }
+
+    /// `W(eta)`, which maps the Euler rates to the body rates (`omega_b = W eta_d`); see
+    /// [`body_rate_matrix`].
+    #[inline]
+    pub fn body_rate_matrix(&self) -> Matrix3<f64> {
+        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
+        Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
+    }
+
+    /// The body rates `omega_b = W(eta) eta_d` of the Euler rates `eta_d`.
+    #[inline]
+    pub fn body_rates(&self, eta_d: &Vector3<f64>) -> Vector3<f64> {
+        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
+        Vector3::new(
+            eta_d[0] - st * eta_d[2],
+            cf * eta_d[1] + sf * ct * eta_d[2],
+            -sf * eta_d[1] + cf * ct * eta_d[2],
+        )
+    }
+
+    /// The generalized torque `tau = W^T M_b` of a body moment `M_b` (eq. 26 takes `tau`);
+    /// see [`body_moment_to_tau`].
+    #[inline]
+    pub fn body_moment_to_tau(&self, m_b: &Vector3<f64>) -> Vector3<f64> {
+        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
+        Vector3::new(
+            m_b[0],
+            cf * m_b[1] - sf * m_b[2],
+            -st * m_b[0] + sf * ct * m_b[1] + cf * ct * m_b[2],
+        )
+    }
+
+    /// The body moment `M_b = W^-T tau` of a generalized torque `tau`, by solving
+    /// `W^T M_b = tau` in closed form: `M_b1 = tau1`, `q = (tau3 + stheta tau1) / ctheta`,
+    /// `M_b2 = cphi tau2 + sphi q`, `M_b3 = -sphi tau2 + cphi q`. Not finite at
+    /// `theta = +-pi/2`, where `W` is singular.
+    #[inline]
+    pub fn tau_to_body_moment(&self, tau: &Vector3<f64>) -> Vector3<f64> {
+        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
+        let q = (tau[2] + st * tau[0]) / ct;
+        Vector3::new(tau[0], cf * tau[1] + sf * q, -sf * tau[1] + cf * q)
+    }
+
     /// The inertia matrix `M(eta)` of eq. (10) (`W^T I W`); see [`mass_matrix`].
     #[inline]
     pub fn mass_matrix(&self, p: &QuadParams) -> Matrix3<f64> {
@@ -157,25 +223,26 @@ pub fn thrust_direction(eta: &Vector3<f64>) -> Vector3<f64> {
 
 /// The full rotation `R_BE` of eq. (2).
 pub fn rotation_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
-    let EulerTrig {
-        sf,
-        cf,
-        st,
-        ct,
-        sp,
-        cp,
-    } = EulerTrig::new(eta);
-    Matrix3::new(
-        cp * ct,
-        cp * st * sf - sp * cf,
-        cp * st * cf + sp * sf,
-        sp * ct,
-        sp * st * sf + cp * cf,
-        sp * st * cf - cp * sf,
-        -st,
-        ct * sf,
-        ct * cf,
-    )
+    EulerTrig::new(eta).rotation_matrix()
+}
+
+/// `W(eta)`: the matrix that maps the Euler rates to the body rates, `omega_b = W eta_d`
+/// (the inverse of eq. 3's `W_BE`). `M(eta) = W^T I W` (eq. 10), and a body moment `M_b`
+/// acts on the Euler-angle coordinates as the generalized torque `tau = W^T M_b`.
+pub fn body_rate_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
+    EulerTrig::new(eta).body_rate_matrix()
+}
+
+/// The generalized torque `tau = W(eta)^T M_b` (what eq. 26 takes) of the body moment `M_b`
+/// that rotors, mixers and geometric controllers work with.
+pub fn body_moment_to_tau(eta: &Vector3<f64>, m_b: &Vector3<f64>) -> Vector3<f64> {
+    EulerTrig::new(eta).body_moment_to_tau(m_b)
+}
+
+/// The body moment `M_b = W(eta)^-T tau` of the generalized torque `tau`: what a mixer must
+/// make the rotors produce. Not finite at `theta = +-pi/2`.
+pub fn tau_to_body_moment(eta: &Vector3<f64>, tau: &Vector3<f64>) -> Vector3<f64> {
+    EulerTrig::new(eta).tau_to_body_moment(tau)
 }
 
 /// The inertia matrix `M(eta)` of eq. (10) (`W^T I W`), symmetric positive definite away from
@@ -364,13 +431,56 @@ mod tests {
         let mut rng = Lcg(1);
         for _ in 0..50 {
             let eta = random_vector(&mut rng, 1.2, 3.0);
-            // W maps Euler rates to body rates (the inverse of eq. 3's W_BE).
-            let (sf, cf, st, ct) = (sin(eta[0]), cos(eta[0]), sin(eta[1]), cos(eta[1]));
-            let w = Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct);
+            let w = body_rate_matrix(&eta);
             let i = Matrix3::from_diagonal(&Vector3::new(p.ixx, p.iyy, p.izz));
             let expected = w.transpose() * i * w;
             assert!((mass_matrix(&eta, &p) - expected).abs().max() < 1e-15);
         }
+    }
+
+    #[test]
+    fn body_rates_are_the_rotation_rate_in_the_body_frame() {
+        // The definition: [omega_b]x = R^T dR/dt along eta(t) = eta + t eta_d.
+        let mut rng = Lcg(8);
+        let h = 1e-6;
+        for _ in 0..200 {
+            let eta = random_vector(&mut rng, 1.4, 3.0);
+            let eta_d = random_vector(&mut rng, 5.0, 5.0);
+            let r_dot = (rotation_matrix(&(eta + eta_d * h)) - rotation_matrix(&(eta - eta_d * h)))
+                / (2.0 * h);
+            let skew = rotation_matrix(&eta).transpose() * r_dot;
+            let omega = Vector3::new(skew[(2, 1)], skew[(0, 2)], skew[(1, 0)]);
+            let w = body_rate_matrix(&eta);
+            assert!(
+                (w * eta_d - omega).abs().max() < 1e-8,
+                "{}",
+                w * eta_d - omega
+            );
+            assert_eq!(EulerTrig::new(&eta).body_rates(&eta_d), w * eta_d);
+        }
+    }
+
+    #[test]
+    fn body_moment_and_generalized_torque_round_trip() {
+        let mut rng = Lcg(9);
+        for _ in 0..500 {
+            let eta = random_vector(&mut rng, 1.45, 3.0);
+            let m_b = random_vector(&mut rng, 2.0, 2.0);
+            let tau = body_moment_to_tau(&eta, &m_b);
+            let w = body_rate_matrix(&eta);
+            assert!((tau - w.transpose() * m_b).abs().max() < 1e-15);
+            // W^-T loses about cond(W) ~ 1 / cos(theta) digits (up to ~8 here).
+            let back = tau_to_body_moment(&eta, &tau);
+            assert!((back - m_b).abs().max() < 1e-14, "{}", back - m_b);
+            let again = body_moment_to_tau(&eta, &tau_to_body_moment(&eta, &m_b));
+            assert!((again - m_b).abs().max() < 1e-14);
+        }
+        // The power a moment delivers is the same in both coordinates: tau . eta_d = M_b . omega_b.
+        let eta = Vector3::new(0.4, -0.7, 1.9);
+        let (m_b, eta_d) = (Vector3::new(0.3, -0.1, 0.05), Vector3::new(1.0, 2.0, -3.0));
+        let power_euler = body_moment_to_tau(&eta, &m_b).dot(&eta_d);
+        let power_body = m_b.dot(&(body_rate_matrix(&eta) * eta_d));
+        assert!((power_euler - power_body).abs() < 1e-15);
     }
 
     #[test]
