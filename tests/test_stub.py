@@ -28,5 +28,20 @@ def test_stub_matches_the_extension():
     assert stubbed == exported
 
 
+def test_stub_names_every_controller_of_the_core():
+    """``_ControllerName`` lists exactly the names the core accepts, in its order."""
+    tree = ast.parse(STUB.read_text())
+    (alias,) = [
+        node.value
+        for node in tree.body
+        if isinstance(node, ast.Assign)
+        and [t.id for t in node.targets if isinstance(t, ast.Name)] == ["_ControllerName"]
+    ]
+    assert isinstance(alias, ast.Subscript) and ast.unparse(alias.value) == "Literal"
+    names = [elt.value for elt in alias.slice.elts]
+    assert names == _core.controller_names() == list(quadctl.CONTROLLERS)
+    assert "se3" in names
+
+
 def test_package_is_typed():
     assert Path(quadctl.__file__).with_name("py.typed").exists()

@@ -74,6 +74,9 @@ class Gains:
     Comparison controllers (docs/algorithm.md section 11, docs/controllers.md for the reasoning):
       backstepping ``bs_k1, bs_k2`` and integral ``bs_lambda``; nonlinear H-infinity weights
       ``hinf_w1, hinf_w2, hinf_w3, hinf_wu``.
+    Geometric SE(3) controller ``se3`` (docs/controllers.md; defaults of RotorPy's SE3Control):
+      position ``se3_kp_xy, se3_kp_z`` (1/s^2) and ``se3_kd_xy, se3_kd_z`` (1/s); attitude, per
+      unit inertia, ``se3_kr`` (1/s^2) and ``se3_kw`` (1/s).
     """
 
     lam: float = 3.0
@@ -97,6 +100,12 @@ class Gains:
     hinf_w2: float = 20.0
     hinf_w3: float = 50.0
     hinf_wu: float = 0.5
+    se3_kp_xy: float = 6.5
+    se3_kp_z: float = 15.0
+    se3_kd_xy: float = 4.0
+    se3_kd_z: float = 9.0
+    se3_kr: float = 544.0
+    se3_kw: float = 46.64
 
     def __post_init__(self) -> None:
         for f in fields(self):

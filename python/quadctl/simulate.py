@@ -14,7 +14,7 @@ from .scenario import Scenario
 
 __all__ = ["simulate", "CONTROLLERS", "BACKENDS", "record_every"]
 
-CONTROLLERS = ("rbfnn-intsmc", "pd-intsmc", "bs-nlhinf", "intbs-nlhinf")
+CONTROLLERS = ("rbfnn-intsmc", "pd-intsmc", "bs-nlhinf", "intbs-nlhinf", "se3")
 """The controllers quadctl implements (docs/controllers.md)."""
 BACKENDS = ("rust", "reference")
 """``rust``: the compiled core. ``reference``: the pure-Python implementation that checks it."""

@@ -6,7 +6,7 @@ implementations follow step by step). It shares no code with the core.
 
 Modules: :mod:`.dynamics` (eqs. 1, 2, 6, 9, 10, 12, 26), :mod:`.integrator` (RK4),
 :mod:`.noise` (splitmix64 + Box-Muller), :mod:`.trajectory` (section 10),
-:mod:`.controllers` (sections 9 and 11), :mod:`.closed_loop` (sections 5-8).
+:mod:`.controllers` (sections 9 and 11), :mod:`.se3` (section 12), :mod:`.closed_loop` (sections 5-8).
 """
 
 from .closed_loop import simulate

@@ -1,6 +1,8 @@
 """The controllers: adaptive RBFNN position law + double-loop IntSMC, and the comparison laws.
 
-docs/algorithm.md sections 9 (proposed controller) and 11 (comparison controllers).
+docs/algorithm.md sections 9 (proposed controller) and 11 (comparison controllers). The
+geometric SE(3) controller (section 12) has a structure of its own and lives in :mod:`.se3`;
+it is listed in :data:`CONTROLLERS` with the others.
 
 Every controller has the same cascade structure (Figure 2 of the paper):
 
@@ -31,6 +33,7 @@ from ..errors import ParameterError
 from ..params import Gains, QuadParams
 from ..result import FLAG_PHI_CLAMP, FLAG_THETA_CLAMP, FLAG_THRUST_FLOOR
 from .dynamics import coriolis_matrix, mass_matrix
+from .se3 import Se3
 
 __all__ = [
     "sigmoid",
@@ -391,16 +394,17 @@ class IntBsNlHinf(_NlHinfAttitude):
         return accel
 
 
-CONTROLLERS: dict[str, type[CascadeController]] = {
+CONTROLLERS: dict[str, type[CascadeController] | type[Se3]] = {
     RbfnnIntSmc.name: RbfnnIntSmc,
     PdIntSmc.name: PdIntSmc,
     BsNlHinf.name: BsNlHinf,
     IntBsNlHinf.name: IntBsNlHinf,
+    Se3.name: Se3,
 }
 """The controller names and their classes."""
 
 
-def make_controller(name: str, params: QuadParams, gains: Gains, rate_hz: float) -> CascadeController:
+def make_controller(name: str, params: QuadParams, gains: Gains, rate_hz: float) -> CascadeController | Se3:
     """A fresh (reset) controller by name; an unknown name raises :class:`ParameterError`."""
     try:
         cls = CONTROLLERS[name]

@@ -28,7 +28,7 @@ use quadctl_core::{AnyController, Controller, ControllerKind, Flight, Gains, Tra
 
 const USAGE: &str =
     "usage: fixed_rate_loop [--rate HZ] [--seconds S] [--lockstep] [--policy skip|run-late] \
-                     [--controller rbfnn-intsmc|pd-intsmc|bs-nlhinf|intbs-nlhinf] [--spin-us US]";
+                     [--controller rbfnn-intsmc|pd-intsmc|bs-nlhinf|intbs-nlhinf|se3] [--spin-us US]";
 
 struct Args {
     rate: f64,

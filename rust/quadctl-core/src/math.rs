@@ -30,6 +30,14 @@ pub fn asin(x: f64) -> f64 {
     libm::asin(x)
 }
 #[inline]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    libm::atan2(y, x)
+}
+#[inline]
+pub fn floor(x: f64) -> f64 {
+    libm::floor(x)
+}
+#[inline]
 pub fn tanh(x: f64) -> f64 {
     libm::tanh(x)
 }

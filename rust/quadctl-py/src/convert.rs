@@ -113,6 +113,12 @@ pub fn gains(d: &Bound<'_, PyDict>) -> PyResult<Gains> {
         hinf_w2: get(d, c, "hinf_w2")?,
         hinf_w3: get(d, c, "hinf_w3")?,
         hinf_wu: get(d, c, "hinf_wu")?,
+        se3_kp_xy: get(d, c, "se3_kp_xy")?,
+        se3_kp_z: get(d, c, "se3_kp_z")?,
+        se3_kd_xy: get(d, c, "se3_kd_xy")?,
+        se3_kd_z: get(d, c, "se3_kd_z")?,
+        se3_kr: get(d, c, "se3_kr")?,
+        se3_kw: get(d, c, "se3_kw")?,
     }
     .validate()
     .map_err(core_error)

@@ -288,6 +288,12 @@ fn default_gains<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         ("hinf_w2", g.hinf_w2),
         ("hinf_w3", g.hinf_w3),
         ("hinf_wu", g.hinf_wu),
+        ("se3_kp_xy", g.se3_kp_xy),
+        ("se3_kp_z", g.se3_kp_z),
+        ("se3_kd_xy", g.se3_kd_xy),
+        ("se3_kd_z", g.se3_kd_z),
+        ("se3_kr", g.se3_kr),
+        ("se3_kw", g.se3_kw),
     ] {
         d.set_item(k, v)?;
     }

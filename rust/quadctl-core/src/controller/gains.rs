@@ -7,7 +7,9 @@ use crate::error::{finite, positive, CoreError};
 /// sigmoid), `k_n, rho_n, a_n` (eqs. 29, 32 and the inner sigmoid). Command filter:
 /// `filter_wn` (rad/s), `filter_zeta`. Thrust floor: `thrust_min_ratio * m g`. Baselines:
 /// `bs_k1, bs_k2, bs_lambda` (backstepping) and `hinf_w1, hinf_w2, hinf_w3, hinf_wu`
-/// (nonlinear H-infinity weights).
+/// (nonlinear H-infinity weights). Geometric SE(3) controller (`se3.rs`): position gains
+/// `se3_kp_xy, se3_kp_z` (s^-2) and `se3_kd_xy, se3_kd_z` (s^-1), inertia-normalised attitude
+/// gains `se3_kr` (s^-2) and `se3_kw` (s^-1); the defaults are RotorPy's `SE3Control`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gains {
     pub lam: f64,
@@ -31,6 +33,12 @@ pub struct Gains {
     pub hinf_w2: f64,
     pub hinf_w3: f64,
     pub hinf_wu: f64,
+    pub se3_kp_xy: f64,
+    pub se3_kp_z: f64,
+    pub se3_kd_xy: f64,
+    pub se3_kd_z: f64,
+    pub se3_kr: f64,
+    pub se3_kw: f64,
 }
 
 impl Default for Gains {
@@ -57,6 +65,12 @@ impl Default for Gains {
             hinf_w2: 20.0,
             hinf_w3: 50.0,
             hinf_wu: 0.5,
+            se3_kp_xy: 6.5,
+            se3_kp_z: 15.0,
+            se3_kd_xy: 4.0,
+            se3_kd_z: 9.0,
+            se3_kr: 544.0,
+            se3_kw: 46.64,
         }
     }
 }
@@ -85,6 +99,12 @@ impl Gains {
             ("gains.hinf_w2", self.hinf_w2),
             ("gains.hinf_w3", self.hinf_w3),
             ("gains.hinf_wu", self.hinf_wu),
+            ("gains.se3_kp_xy", self.se3_kp_xy),
+            ("gains.se3_kp_z", self.se3_kp_z),
+            ("gains.se3_kd_xy", self.se3_kd_xy),
+            ("gains.se3_kd_z", self.se3_kd_z),
+            ("gains.se3_kr", self.se3_kr),
+            ("gains.se3_kw", self.se3_kw),
         ];
         for (field, v) in named {
             positive(field, v)?;

@@ -1,7 +1,8 @@
 //! The controllers: one interface ([`Controller`]) and the hierarchical structure every
 //! controller of the paper shares (Figure 2): a position law gives a desired acceleration, which
 //! becomes the thrust and an attitude command (eq. 25); a command filter turns the command into
-//! smooth attitude references; an attitude law gives the torques.
+//! smooth attitude references; an attitude law gives the torques. The geometric SE(3)
+//! controller (`se3`), the baseline of real flight software, is a controller of its own.
 
 mod attitude_reference;
 mod backstepping;
@@ -10,6 +11,7 @@ mod hierarchical;
 mod hinf;
 mod intsmc;
 mod rbfnn;
+mod se3;
 
 pub use attitude_reference::{thrust_and_attitude, AttitudeCommand, AttitudeRef, CommandFilter};
 pub use backstepping::Backstepping;
@@ -18,6 +20,7 @@ pub use hierarchical::{AttitudeLaw, Hierarchical, PositionLaw};
 pub use hinf::HinfAttitude;
 pub use intsmc::IntSmcAttitude;
 pub use rbfnn::{RbfNetwork, RbfnnPosition, INPUTS, NODES};
+pub use se3::{attitude_error, desired_rotation, euler_angles, Se3, Se3Command};
 
 use nalgebra::Vector3;
 
@@ -78,15 +81,19 @@ pub enum ControllerKind {
     BsNlHinf,
     /// Integral backstepping with the integral nonlinear H-infinity attitude law (ref. \[34\]).
     IntBsNlHinf,
+    /// The geometric tracking controller on SE(3) of Lee, Leok and McClamroch (2010), with
+    /// inertia-normalised attitude gains: the baseline of real flight software.
+    Se3,
 }
 
 impl ControllerKind {
     /// Every kind, in a stable order.
-    pub const ALL: [ControllerKind; 4] = [
+    pub const ALL: [ControllerKind; 5] = [
         ControllerKind::RbfnnIntSmc,
         ControllerKind::PdIntSmc,
         ControllerKind::BsNlHinf,
         ControllerKind::IntBsNlHinf,
+        ControllerKind::Se3,
     ];
 
     /// The name used by the Python API and the command line.
@@ -96,6 +103,7 @@ impl ControllerKind {
             ControllerKind::PdIntSmc => "pd-intsmc",
             ControllerKind::BsNlHinf => "bs-nlhinf",
             ControllerKind::IntBsNlHinf => "intbs-nlhinf",
+            ControllerKind::Se3 => "se3",
         }
     }
 
@@ -106,7 +114,7 @@ impl ControllerKind {
             .find(|k| k.name() == name)
             .ok_or(CoreError::Invalid {
                 field: "controller",
-                reason: "unknown controller; expected one of rbfnn-intsmc, pd-intsmc, bs-nlhinf, intbs-nlhinf",
+                reason: "unknown controller; expected one of rbfnn-intsmc, pd-intsmc, bs-nlhinf, intbs-nlhinf, se3",
             })
     }
 }
@@ -123,6 +131,7 @@ pub type BacksteppingHinf = Hierarchical<Backstepping, HinfAttitude>;
 pub enum AnyController {
     Rbfnn(RbfnnIntSmc),
     Backstepping(BacksteppingHinf),
+    Se3(Se3),
 }
 
 impl AnyController {
@@ -156,6 +165,7 @@ impl AnyController {
                     HinfAttitude::new(&gains, integral),
                 ))
             }
+            ControllerKind::Se3 => AnyController::Se3(Se3::new(params, &gains, rate_hz)),
         })
     }
 }
@@ -165,6 +175,7 @@ impl Controller for AnyController {
         match self {
             AnyController::Rbfnn(c) => c.reset(),
             AnyController::Backstepping(c) => c.reset(),
+            AnyController::Se3(c) => c.reset(),
         }
     }
 
@@ -173,6 +184,7 @@ impl Controller for AnyController {
         match self {
             AnyController::Rbfnn(c) => c.update(t, state, reference),
             AnyController::Backstepping(c) => c.update(t, state, reference),
+            AnyController::Se3(c) => c.update(t, state, reference),
         }
     }
 
@@ -180,6 +192,7 @@ impl Controller for AnyController {
         match self {
             AnyController::Rbfnn(c) => c.diagnostics(),
             AnyController::Backstepping(c) => c.diagnostics(),
+            AnyController::Se3(c) => c.diagnostics(),
         }
     }
 
@@ -187,6 +200,7 @@ impl Controller for AnyController {
         match self {
             AnyController::Rbfnn(c) => c.period(),
             AnyController::Backstepping(c) => c.period(),
+            AnyController::Se3(c) => c.period(),
         }
     }
 }
