@@ -16,6 +16,21 @@ TOLERANCE = 1e-8
 compilers and platforms while catching any modelling difference, which shows up at 1e-4 or more."""
 
 
+def _assert_agree(rust: quadctl.SimResult, ref: quadctl.SimResult) -> None:
+    """Every sample of two flights of one scenario agrees (same status, length and times)."""
+    assert rust.status == ref.status and rust.t_end == ref.t_end
+    np.testing.assert_array_equal(rust.t, ref.t)
+    pose = np.abs(rust.state[:, :6] - ref.state[:, :6]).max()
+    assert pose < TOLERANCE, f"position/attitude differ by {pose:.3e}"
+    rates = np.abs(rust.state[:, 6:] - ref.state[:, 6:]).max()
+    assert rates < 1e3 * TOLERANCE
+    assert np.abs(rust.reference[:, :6] - ref.reference[:, :6]).max() < TOLERANCE
+    # Controls are forces of order 10 N and torques of order 10 N m.
+    assert np.abs(rust.control - ref.control).max() < 1e3 * TOLERANCE
+    assert np.abs(rust.diagnostics["w_norm"] - ref.diagnostics["w_norm"]).max() < 1e3 * TOLERANCE
+    np.testing.assert_array_equal(rust.diagnostics["flags"], ref.diagnostics["flags"])
+
+
 @pytest.mark.parametrize(
     ("scenario", "controller"),
     [
@@ -32,16 +47,35 @@ def test_rust_matches_reference_at_every_sample(fly, scenario, controller):
     ref = fly(scenario, controller, "reference")
     assert rust.status == ref.status == "completed"
     assert rust.t.shape == ref.t.shape == (quadctl.scenario(scenario).steps + 1,)
-    np.testing.assert_array_equal(rust.t, ref.t)
-    pose = np.abs(rust.state[:, :6] - ref.state[:, :6]).max()
-    assert pose < TOLERANCE, f"position/attitude differ by {pose:.3e}"
-    rates = np.abs(rust.state[:, 6:] - ref.state[:, 6:]).max()
-    assert rates < 1e3 * TOLERANCE
-    assert np.abs(rust.reference[:, :6] - ref.reference[:, :6]).max() < TOLERANCE
-    # Controls are forces of order 10 N and torques of order 10 N m.
-    assert np.abs(rust.control - ref.control).max() < 1e3 * TOLERANCE
-    assert np.abs(rust.diagnostics["w_norm"] - ref.diagnostics["w_norm"]).max() < 1e3 * TOLERANCE
-    np.testing.assert_array_equal(rust.diagnostics["flags"], ref.diagnostics["flags"])
+    _assert_agree(rust, ref)
+
+
+_X_STEP = quadctl.Disturbances(magnitude=(5.0, 0, 0, 0, 0, 0), onset=(5.0, 0, 0, 0, 0, 0))
+"""The first step of the paper's examples alone: 5 N on x from 5 s."""
+
+SE3_FLIGHTS = {
+    # The whole circle with the uncertainty Delta, which SE3 (no integral action) does not
+    # reject: 0.26 m RMS.
+    "paper-4.1-undisturbed": (quadctl.scenario("paper-4.1").replace(disturbances=quadctl.Disturbances()), 40.0),
+    # The helix up to the first torque step, with the 5 N step on x at 5 s.
+    "paper-4.3-to-9.5s": (quadctl.scenario("paper-4.3").replace(duration=9.5, disturbances=_X_STEP), 9.5),
+    # Example 4.2's noise (1 N, 1 N m per period) on the line stretches, up to the first torque step.
+    "paper-4.2-to-9.5s": (quadctl.scenario("paper-4.2").replace(duration=9.5, disturbances=_X_STEP), 9.5),
+    # As shipped: SE3 cannot hold the 5 N m roll step of 10 s (D / (Ixx kR) = 2.3 > 1, no
+    # equilibrium; docs/controllers.md) and leaves the envelope at 10.11 s. Both stop there.
+    "paper-4.1": (quadctl.scenario("paper-4.1"), 10.109),
+}
+
+
+@pytest.mark.parametrize("name", list(SE3_FLIGHTS))
+def test_se3_matches_reference_at_every_sample(name):
+    """Measured: the two backends differ by at most 4e-16 m / rad in pose, 4e-14 in the controls."""
+    scenario, t_end = SE3_FLIGHTS[name]
+    rust = quadctl.simulate(scenario, "se3")
+    ref = quadctl.simulate(scenario, "se3", backend="reference")
+    assert rust.t_end == pytest.approx(t_end, abs=1e-9)
+    assert rust.status == ("diverged" if t_end < scenario.duration else "completed")
+    _assert_agree(rust, ref)
 
 
 def test_noise_generator_is_the_same_sequence():

@@ -41,6 +41,16 @@ def test_run_a_users_file_with_the_reference_backend(tmp_path):
     assert doc["backend"] == "reference" and doc["status"] == "completed"
 
 
+def test_run_flies_se3_and_reports_a_divergence(tmp_path, capsys):
+    """``--controller se3`` on a shipped scenario: SE3 loses the paper's 5 N m roll step at 10 s
+    (docs/controllers.md), and the run says so and still writes the data up to then."""
+    assert main(["run", "paper-4.3", "--controller", "se3", "--out", str(tmp_path)]) == 0
+    assert "se3: diverged" in capsys.readouterr().err
+    doc = json.loads((tmp_path / "paper-4.3_se3.json").read_text())
+    assert doc["controller"] == "se3" and doc["status"] == "diverged" and 10.0 < doc["t_end"] < 10.12
+    assert np.load(tmp_path / "paper-4.3_se3.npz")["state"].shape[0] == round(doc["t_end"] * 1000) + 1
+
+
 def test_scenarios_lists_what_ships(capsys):
     assert main(["scenarios"]) == 0
     out = capsys.readouterr().out

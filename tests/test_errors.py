@@ -51,6 +51,45 @@ def test_bad_input_raises_a_named_parameter_error(make, match):
         make()
 
 
+SE3_GAINS = ("se3_kp_xy", "se3_kp_z", "se3_kd_xy", "se3_kd_z", "se3_kr", "se3_kw")
+
+
+@pytest.mark.parametrize("field", SE3_GAINS)
+@pytest.mark.parametrize(
+    ("value", "match"),
+    [
+        (0.0, "must be > 0"),
+        (-544.0, "must be > 0"),
+        (float("nan"), "must be finite"),
+        (float("inf"), "must be finite"),
+        ("stiff", "must be a real number"),
+    ],
+)
+def test_bad_se3_gains_are_named(field, value, match):
+    with pytest.raises(ParameterError, match=rf"Gains\.{field} {match}"):
+        quadctl.Gains(**{field: value})
+    with pytest.raises(ParameterError, match=rf"Gains\.{field} {match}"):
+        S.replace(gains={field: value})
+
+
+@pytest.mark.parametrize("field", SE3_GAINS)
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("-inf")])
+def test_the_core_checks_se3_gains_on_its_own(field, value):
+    """Gains dictionaries that bypass the dataclass, to a flight and to a controller."""
+    from quadctl._bridge import flight_config, gains_config, params_config
+
+    gains = gains_config(S.gains)
+    gains[field] = value
+    message = rf"gains\.{field} must be finite and > 0"
+    with pytest.raises(ParameterError, match=message):
+        quadctl._core.simulate(flight_config(S), gains, "se3")
+    with pytest.raises(ParameterError, match=message):
+        quadctl._core.Controller("se3", params_config(S.params), gains, 500.0)
+    # Every controller validates every gain, used or not.
+    with pytest.raises(ParameterError, match=message):
+        quadctl._core.simulate(flight_config(S), gains, "rbfnn-intsmc")
+
+
 def test_parameter_error_is_a_value_error():
     assert issubclass(ParameterError, ValueError)
     with pytest.raises(ValueError):

@@ -434,6 +434,33 @@ def test_nonlinear_hinf_yaw_torque_by_hand(name, w3):
     assert (second[3] != first[3]) == (w3 > 0)
 
 
+def test_se3_yaw_torque_by_hand():
+    """Section 12, level at the reference position: F = m g e3, R_d = I (psi_r = 0), so
+    e_R = [0, 0, sin 0.3], w_d = [0, 0, 0.2], e_w = -w_d, and tau = M_b at zero roll and pitch."""
+    ctrl = make_controller("se3", P, G, RATE)
+    u = ctrl.update(0.0, YAW_STATE, YAW_REF)
+    tau3 = P.izz * (-G.se3_kr * math.sin(0.3) + G.se3_kw * 0.2)
+    np.testing.assert_allclose(u, [P.m * P.g, 0.0, 0.0, tau3], rtol=1e-14, atol=1e-16)
+    np.testing.assert_array_equal(ctrl.eta_r, [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(ctrl.eta_r_d, [0.0, 0.0, 0.2])
+    np.testing.assert_array_equal(ctrl.eta_r_dd, [0.0, 0.0, 0.1])
+    assert (ctrl.phi_c, ctrl.theta_c, ctrl.w_norm, ctrl.flags) == (0.0, 0.0, 0.0, 0)
+
+
+def test_se3_roll_by_hand():
+    """Rolled by 0.2 rad at rest on a hover reference: u1 = F . R e3 = m g cos(0.2),
+    e_R = [sin 0.2, 0, 0], M_b = [-Ixx kR sin 0.2, 0, 0], and at theta = 0 W^T leaves it as it is."""
+    ctrl = make_controller("se3", P, G, RATE)
+    state = np.array([1.0, -0.5, 2.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    ref = np.array([1.0, -0.5, 2.0, 0, 0, 0, 0, 0, 0, 0.0, 0.0, 0.0])
+    u = ctrl.update(0.0, state, ref)
+    expected = [P.m * P.g * math.cos(0.2), -P.ixx * G.se3_kr * math.sin(0.2), 0.0, 0.0]
+    np.testing.assert_allclose(u, expected, rtol=1e-14, atol=1e-16)
+    # Rotors cannot pull: far above the reference the thrust is floored and flagged.
+    ctrl.update(0.0, state + np.eye(12)[2] * 5.0, ref)
+    assert ctrl.flags == FLAG_THRUST_FLOOR
+
+
 def test_backstepping_desired_accelerations_by_hand():
     """With k1 = 4, k2 = 11, lambda = 2 and the vehicle at rest: bs gives a = (1 + k1 k2) e1 = 45 e1;
     intbs gives 47 e1, then (47 + 22 h) e1 once chi = h e1."""
@@ -471,7 +498,7 @@ def test_rbfnn_adaptation_by_hand():
 def test_unknown_controller_name_lists_the_allowed_names():
     with pytest.raises(ParameterError) as info:
         make_controller("pid", P, G, RATE)
-    for name in ("rbfnn-intsmc", "pd-intsmc", "bs-nlhinf", "intbs-nlhinf"):
+    for name in ("rbfnn-intsmc", "pd-intsmc", "bs-nlhinf", "intbs-nlhinf", "se3"):
         assert name in str(info.value)
     with pytest.raises(ParameterError):
         simulate(example_41(1.0), "RBFNN-IntSMC")
