@@ -10,6 +10,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use quadctl_core::closed_loop::{check_envelope, Discard};
+use quadctl_core::disturbance::Disturbances;
 use quadctl_core::{
     fly, AnyController, Controller, ControllerKind, Flight, Gains, RefSample, State, Trajectory,
 };
@@ -96,9 +97,20 @@ fn mid_flight(kind: ControllerKind, flight: &Flight) -> (Loop, Vec<Sample>) {
 }
 
 fn bench_updates(c: &mut Criterion) {
-    let flight = Flight::paper_4_1();
+    let paper = Flight::paper_4_1();
+    // SE3 cannot hold Example 4.1's 5 N m roll step at 10 s (docs/controllers.md): it is timed
+    // at the same instant of the flight without the steps.
+    let undisturbed = Flight {
+        disturbances: Disturbances::default(),
+        ..paper
+    };
     let mut group = c.benchmark_group("update");
     for kind in ControllerKind::ALL {
+        let flight = if kind == ControllerKind::Se3 {
+            undisturbed
+        } else {
+            paper
+        };
         let (snapshot, samples) = mid_flight(kind, &flight);
         let mut i = 0;
         // Each batch starts from the controller as it was at 12 s, so its integrators and
