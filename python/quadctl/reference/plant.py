@@ -18,12 +18,10 @@ import numpy as np
 from ..params import QuadParams
 from ..scenario import Scenario, Sensors, Wind
 from ..vehicles import Actuators
-from .dynamics import state_derivative
+from .dynamics import body_moment_to_tau, state_derivative, tau_to_body_moment
 from .noise import normal
 
 __all__ = [
-    "body_moment_to_tau",
-    "tau_to_body_moment",
     "rotor_wrench",
     "rotor_squared_speeds",
     "rotor_commands",
@@ -33,23 +31,6 @@ __all__ = [
     "measure",
     "RotorPlant",
 ]
-
-
-def body_moment_to_tau(eta: Sequence[float], m_b: Sequence[float]) -> list[float]:
-    """``tau = W^T M_b``: the generalized torque of a body moment, with ``W`` the matrix that maps
-    Euler rates to body rates, ``[[1, 0, -sth], [0, cph, sph cth], [0, -sph, cph cth]]``."""
-    sph, cph = math.sin(eta[0]), math.cos(eta[0])
-    sth, cth = math.sin(eta[1]), math.cos(eta[1])
-    w = np.array([[1.0, 0.0, -sth], [0.0, cph, sph * cth], [0.0, -sph, cph * cth]])
-    return (w.T @ np.asarray(m_b, dtype=float)).tolist()
-
-
-def tau_to_body_moment(eta: Sequence[float], tau: Sequence[float]) -> list[float]:
-    """``M_b = W^-T tau``, solved as a linear system."""
-    sph, cph = math.sin(eta[0]), math.cos(eta[0])
-    sth, cth = math.sin(eta[1]), math.cos(eta[1])
-    w = np.array([[1.0, 0.0, -sth], [0.0, cph, sph * cth], [0.0, -sph, cph * cth]])
-    return np.linalg.solve(w.T, np.asarray(tau, dtype=float)).tolist()
 
 
 def _arms(layout: str, d: float) -> list[tuple[float, float, float]]:
@@ -84,7 +65,7 @@ def rotor_squared_speeds(layout: str, control: Sequence[float], eta: Sequence[fl
     """The squared rotor speeds ``[T, tau]`` needs at attitude ``eta``: ``M_b = W^-T tau``, then
     the allocation inverted. Negative entries: no rotor speeds make it."""
     m_b = tau_to_body_moment(eta, control[1:4])
-    wrench = np.array([float(control[0]), *m_b])
+    wrench = np.array([float(control[0]), *m_b.tolist()])
     return np.linalg.solve(_allocation(layout, p), wrench).tolist()
 
 
@@ -151,7 +132,7 @@ class RotorPlant:
                 thrust, tau = float(control[0]), control[1:4].tolist()
             else:
                 wrench = rotor_wrench(act.layout, (omega * omega).tolist(), p)
-                thrust, tau = wrench[0], body_moment_to_tau(s[3:6], wrench[1:4])
+                thrust, tau = wrench[0], body_moment_to_tau(s[3:6], wrench[1:4]).tolist()
             # Eq. (12) subtracts D_xi; drag is a force on the vehicle, so it enters negated.
             f_drag = [-drag[i] * (s[6 + i] - wind_velocity[i]) for i in range(3)]
             held_force = [force[i] - f_drag[i] for i in range(3)]

@@ -185,36 +185,6 @@ impl EulerTrig {
         Matrix3::new(0.0, c12, c13, c21, c22, c23, c31, c32, c33)
     }
 
-    /// `W(eta)`: the matrix that maps Euler rates to body rates, `omega_b = W eta_d`
-    /// (the inverse of eq. 3's `W_BE`); `M(eta) = W^T I W` (eq. 10).
-    #[inline]
-    pub fn body_rate_matrix(&self) -> Matrix3<f64> {
-        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
-        Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
-    }
-
-    /// The generalized torque of the Euler coordinates from a body moment: `tau = W^T M_b`
-    /// (the torque eq. 26 receives when rotors make `M_b`).
-    #[inline]
-    pub fn body_moment_to_tau(&self, m_b: &Vector3<f64>) -> Vector3<f64> {
-        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
-        Vector3::new(
-            m_b[0],
-            cf * m_b[1] - sf * m_b[2],
-            ct * (sf * m_b[1] + cf * m_b[2]) - st * m_b[0],
-        )
-    }
-
-    /// The body moment that makes the generalized torque `tau`: `M_b = W^-T tau`, in closed
-    /// form (`W^T` is lower triangular in its first row; rows 2 and 3 are a rotation by `phi`
-    /// scaled by `cos theta` in the third). Non-finite at `theta = +-pi/2`.
-    #[inline]
-    pub fn tau_to_body_moment(&self, tau: &Vector3<f64>) -> Vector3<f64> {
-        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
-        let q = (tau[2] + st * tau[0]) / ct;
-        Vector3::new(tau[0], cf * tau[1] + sf * q, cf * q - sf * tau[1])
-    }
-
     /// The Coriolis vector `C(eta, eta_d) eta_d`: all that the plant (eq. 26) and the IntSMC
     /// law (eq. 32) need of `C`. It is [`coriolis_matrix`](Self::coriolis_matrix) times
     /// `eta_d`, multiplied out and collected, which takes half the arithmetic. With
@@ -249,21 +219,6 @@ impl EulerTrig {
 /// The third column of `R_BE` (eq. 2): the thrust direction in the earth frame.
 pub fn thrust_direction(eta: &Vector3<f64>) -> Vector3<f64> {
     EulerTrig::new(eta).thrust_direction()
-}
-
-/// `W(eta)`, Euler rates to body rates (see [`EulerTrig::body_rate_matrix`]).
-pub fn body_rate_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
-    EulerTrig::new(eta).body_rate_matrix()
-}
-
-/// `tau = W(eta)^T M_b` (see [`EulerTrig::body_moment_to_tau`]).
-pub fn body_moment_to_tau(eta: &Vector3<f64>, m_b: &Vector3<f64>) -> Vector3<f64> {
-    EulerTrig::new(eta).body_moment_to_tau(m_b)
-}
-
-/// `M_b = W(eta)^-T tau` (see [`EulerTrig::tau_to_body_moment`]).
-pub fn tau_to_body_moment(eta: &Vector3<f64>, tau: &Vector3<f64>) -> Vector3<f64> {
-    EulerTrig::new(eta).tau_to_body_moment(tau)
 }
 
 /// The full rotation `R_BE` of eq. (2).
@@ -478,25 +433,6 @@ mod tests {
     fn mdot(eta: &Vector3<f64>, eta_d: &Vector3<f64>, p: &QuadParams) -> Matrix3<f64> {
         let h = 1e-6;
         (mass_matrix(&(eta + eta_d * h), p) - mass_matrix(&(eta - eta_d * h), p)) / (2.0 * h)
-    }
-
-    #[test]
-    fn torque_conversions_are_w_transpose_and_its_inverse() {
-        let p = params();
-        let mut rng = Lcg(7);
-        for _ in 0..100 {
-            let eta = random_vector(&mut rng, 1.2, 3.0);
-            let m_b = random_vector(&mut rng, 0.5, 0.5);
-            let w = body_rate_matrix(&eta);
-            let tau = body_moment_to_tau(&eta, &m_b);
-            assert!((tau - w.transpose() * m_b).norm() < 1e-14);
-            assert!((tau_to_body_moment(&eta, &tau) - m_b).norm() < 1e-13);
-            // Power is the same in both coordinates: tau . eta_d = M_b . omega_b.
-            let eta_d = random_vector(&mut rng, 2.0, 2.0);
-            assert!((tau.dot(&eta_d) - m_b.dot(&(w * eta_d))).abs() < 1e-13);
-            let i = Matrix3::from_diagonal(&Vector3::new(p.ixx, p.iyy, p.izz));
-            assert!((w.transpose() * i * w - mass_matrix(&eta, &p)).norm() < 1e-15);
-        }
     }
 
     #[test]
