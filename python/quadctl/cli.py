@@ -56,7 +56,7 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     from .scenario_files import builtin_scenarios
 
     for name, description in builtin_scenarios().items():
-        print(f"{name:12s} {description}")
+        print(f"{name:20s} {description}")
     return 0
 
 
@@ -64,6 +64,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     reproduce(Path(args.out), progress=not args.quiet, doc=Path(args.update_doc) if args.update_doc else None)
+    return 0
+
+
+def _cmd_real_vehicles(args: argparse.Namespace) -> int:
+    from .real_vehicles import write_report
+
+    write_report(Path(args.out), doc=Path(args.update_doc) if args.update_doc else None, progress=not args.quiet)
     return 0
 
 
@@ -97,6 +104,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--quiet", action="store_true", help="no progress output")
     rep.add_argument("--update-doc", metavar="MD", help="also refresh the generated block of this Markdown file")
     rep.set_defaults(func=_cmd_reproduce)
+
+    rv = sub.add_parser("real-vehicles", help="every controller on every real-vehicle scenario (table, figures)")
+    rv.add_argument("--out", default="real-vehicles", help="output folder (default ./real-vehicles)")
+    rv.add_argument("--quiet", action="store_true", help="no output but the files")
+    rv.add_argument("--update-doc", metavar="MD", help="also refresh the generated block of this Markdown file")
+    rv.set_defaults(func=_cmd_real_vehicles)
 
     sw = sub.add_parser("sweep", help="Monte Carlo sweep of a scenario")
     sw.add_argument("scenario", help="a shipped scenario name or a .toml file")

@@ -13,6 +13,7 @@ by channel. Every function returns a :class:`matplotlib.figure.Figure`; none of 
 | :func:`attitude_tracking` | phi, theta, psi vs their (filtered) references, and the errors | Figs. 8, 13, 16 |
 | :func:`control_inputs` | T, tau1, tau2, tau3 | Fig. 9 |
 | :func:`noise` | the applied noise on the six channels | Fig. 10 |
+| :func:`rotor_speeds` | the four rotor speeds, their commands and limits | (real vehicles) |
 
 :func:`save_figures` writes the five result figures as PNG files. When no display is available
 (and no backend was chosen), matplotlib is switched to the non-interactive "Agg" backend.
@@ -43,6 +44,7 @@ __all__ = [
     "path3d",
     "position_errors",
     "position_tracking",
+    "rotor_speeds",
     "save_figures",
     "error_distributions",
 ]
@@ -307,6 +309,28 @@ def control_inputs(results: Results, title: str | None = None) -> Figure:
         for r, c, lab in zip(rs, colors, labels, strict=True):
             ax.plot(r.t, r.control[:, i], color=c, linewidth=1.0, drawstyle="steps-post", label=lab)
         ax.set_ylabel(names[i])
+    _mark_onsets(axs, _onsets(rs[0].scenario, _t_max(rs)), axs[:1])
+    _finish_time_axes(fig, axs, rs, axs[0])
+    fig.tight_layout()
+    return fig
+
+
+def rotor_speeds(results: Results, title: str | None = None) -> Figure:
+    """The four rotor speeds over time (solid) with their commands (thin) and the vehicle's
+    speed limits (dotted), four stacked axes. On the ideal plant the "speeds" are the signed
+    speeds the control needs (negative: a negative squared speed, which no rotor makes)."""
+    rs = _as_list(results)
+    labels, colors = _labels(rs), _colors(len(rs))
+    fig, axs = _stacked(4, title or _title(rs, "Rotor speeds"), height=1.7)
+    act = rs[0].scenario.actuators
+    limits = (0.0, rs[0].scenario.params.omega_max) if act is None else (act.omega_min, act.omega_max)
+    for i, ax in enumerate(axs):
+        for bound in limits:
+            ax.axhline(bound, color="0.4", linestyle=":", linewidth=0.9)
+        for r, c, lab in zip(rs, colors, labels, strict=True):
+            ax.plot(r.t, r.rotor_commands[:, i], color=c, linewidth=0.6, alpha=0.5, drawstyle="steps-post")
+            ax.plot(r.t, r.rotor_speeds[:, i], color=c, linewidth=_LINE_WIDTH, label=lab)
+        ax.set_ylabel(f"rotor {i + 1} [rad/s]")
     _mark_onsets(axs, _onsets(rs[0].scenario, _t_max(rs)), axs[:1])
     _finish_time_axes(fig, axs, rs, axs[0])
     fig.tight_layout()
