@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
 import pytest
 
+import quadctl
 from quadctl.errors import ParameterError, ScenarioError
 from quadctl.params import Gains, QuadParams
 from quadctl.scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
@@ -494,3 +496,127 @@ def test_the_full_example_of_the_docs_loads():
     assert isinstance(s.trajectory, Waypoints) and len(s.trajectory.durations) == 4
     assert s.params == QuadParams(m=0.9) and s.gains == Gains(kv=12.0)
     assert s.noise == Noise(sd=(0.2, 0.2, 0.2, 0.05, 0.05, 0.05), seed=1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Vehicles, air and sensors
+# ---------------------------------------------------------------------------------------------
+
+VEHICLE_BASE = BASE.replace("[params]\nm = 0.74\n", "").replace("uncertainty = true", "uncertainty = false")
+
+
+def _vehicle(extra: str) -> str:
+    return VEHICLE_BASE.replace("[disturbances]", extra + "\n[disturbances]").replace(
+        "rate_hz = 1000.0", "rate_hz = 500.0"
+    )
+
+
+def test_a_vehicle_preset_with_overrides_payload_air_and_sensors():
+    text = _vehicle(
+        """
+[vehicle]
+preset = "hummingbird"
+payload = 0.1
+[vehicle.params]
+m = 0.55
+[vehicle.actuators]
+omega_min = 100.0
+motor_tau = 0.01
+
+[air]
+drag = [0.2, 0.2, 0.1]
+[air.wind]
+mean = [3.0, 1.5, 0.0]
+gust_sd = [1.0, 1.0, 0.3]
+gust_time = 2.0
+seed = 7
+
+[sensors]
+position = [0.01, 0.01, 0.02]
+attitude_rate = [0.001, 0.001, 0.001]
+seed = 3
+delay = true
+"""
+    )
+    s = parse_scenario(text)
+    hb = quadctl.vehicle("hummingbird")
+    assert s.vehicle_name == "hummingbird" and s.payload == 0.1
+    assert s.params == dataclasses.replace(hb.params, m=0.55)
+    assert s.actuators == dataclasses.replace(hb.actuators, omega_min=100.0, motor_tau=0.01)
+    assert s.drag == (0.2, 0.2, 0.1)
+    assert s.wind == quadctl.Wind(mean=(3.0, 1.5, 0.0), gust_sd=(1.0, 1.0, 0.3), gust_time=2.0, seed=7)
+    assert s.sensors.noise_sd == (0.01, 0.01, 0.02) + (0.0,) * 6 + (0.001,) * 3
+    assert (s.sensors.seed, s.sensors.delay) == (3, True)
+    assert parse_scenario(scenario_to_toml(s)) == s
+
+
+CF = '[vehicle]\npreset = "crazyflie"\n'
+CF_ACT = CF + "[vehicle.actuators]\n"
+
+
+def test_an_inline_vehicle_and_an_ideal_one():
+    inline = '[vehicle]\nname = "mine"\n[vehicle.params]\nm = 1.5\n'
+    s = parse_scenario(_vehicle(inline + '[vehicle.actuators]\nomega_max = 900.0\nlayout = "x"\n'))
+    assert (s.vehicle_name, s.params.m, s.actuators) == ("mine", 1.5, quadctl.Actuators(omega_max=900.0, layout="x"))
+    ideal = parse_scenario(_vehicle(CF + "actuators = false\n"))
+    assert ideal.actuators is None and ideal.params == quadctl.vehicle("crazyflie").params
+    assert parse_scenario(scenario_to_toml(ideal)) == ideal
+
+
+@pytest.mark.parametrize("name", sorted(set(builtin_scenarios()) - {"paper-4.1", "paper-4.2", "paper-4.3"}))
+def test_real_vehicle_scenarios_round_trip(name):
+    s = builtin_scenario(name)
+    assert s.actuators is not None and s.rate_hz == 500.0
+    assert parse_scenario(scenario_to_toml(s)) == s
+
+
+BAD_VEHICLES = [
+    ("unknown preset", '[vehicle]\npreset = "blimp"\n', 'vehicle.preset = "blimp" is not a vehicle preset'),
+    (
+        "params beside vehicle",
+        CF + "[params]\nm = 1.0\n",
+        "params cannot stand beside [vehicle]",
+    ),
+    (
+        "negative payload",
+        CF + "payload = -0.01\n",
+        "vehicle.payload = -0.01 must be >= 0 kg",
+    ),
+    ("unknown vehicle key", CF + "mass = 1.0\n", "unknown key vehicle.mass"),
+    (
+        "actuators need omega_max",
+        "[vehicle]\n[vehicle.actuators]\nmotor_tau = 0.01\n",
+        "vehicle.actuators.omega_max is missing",
+    ),
+    (
+        "bad layout",
+        CF_ACT + 'layout = "h"\n',
+        "Actuators.layout must be one of",
+    ),
+    (
+        "omega_min above max",
+        CF_ACT + "omega_min = 3000.0\n",
+        "omega_min must be in",
+    ),
+    (
+        "motor lag too fast",
+        CF_ACT + "motor_tau = 1e-4\n",
+        "raise substeps",
+    ),
+    ("wind without drag", "[air]\n[air.wind]\nmean = [1.0, 0.0, 0.0]\n", "air.wind acts through drag"),
+    ("negative drag", "[air]\ndrag = [0.1, -0.1, 0.0]\n", "air.drag = [0.1, -0.1, 0] must be >= 0"),
+    ("bad gust time", "[air]\ndrag = [0.1, 0.1, 0.1]\n[air.wind]\ngust_time = 0.0\n", "Wind.gust_time must be > 0"),
+    (
+        "negative sensor noise",
+        "[sensors]\nposition = [0.1, -0.1, 0.0]\n",
+        "sensors.position = [0.1, -0.1, 0] must be >= 0",
+    ),
+    ("sensor delay not a bool", "[sensors]\ndelay = 1\n", "sensors.delay = 1 must be true or false"),
+]
+
+
+@pytest.mark.parametrize("extra, expected", [(t, e) for _, t, e in BAD_VEHICLES], ids=[r[0] for r in BAD_VEHICLES])
+def test_bad_vehicle_air_and_sensors_name_the_key(extra, expected):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(_vehicle(extra), source="v.toml")
+    assert str(info.value).startswith("v.toml: ") and expected in str(info.value), str(info.value)
