@@ -41,6 +41,21 @@ def test_run_a_users_file_with_the_reference_backend(tmp_path):
     assert doc["backend"] == "reference" and doc["status"] == "completed"
 
 
+def test_run_csv_writes_every_sample(tmp_path):
+    import quadctl
+    from quadctl.io import load_csv
+    from quadctl.scenario_files import scenario_to_toml
+
+    s = quadctl.scenario("paper-4.1").replace(name="short", duration=0.5, disturbances=quadctl.Disturbances())
+    (tmp_path / "short.toml").write_text(scenario_to_toml(s))
+    assert main(["run", str(tmp_path / "short.toml"), "--csv", "--out", str(tmp_path / "out")]) == 0
+    back = load_csv(tmp_path / "out" / "short_rbfnn-intsmc.csv")
+    data = np.load(tmp_path / "out" / "short_rbfnn-intsmc.npz")
+    assert np.array_equal(back["t"], data["t"]) and len(back["t"]) == 501
+    assert np.array_equal(back["psid"], data["state"][:, 11])
+    assert np.array_equal(back["tau1"], data["control"][:, 1])
+
+
 def test_scenarios_lists_what_ships(capsys):
     assert main(["scenarios"]) == 0
     out = capsys.readouterr().out

@@ -109,6 +109,13 @@ class BatchResult:
             raise ParameterError(f"flights have different lengths; cannot stack {name!r}")
         return np.stack(arrays)
 
+    def to_dataframe(self) -> Any:
+        """``table`` as a ``pandas.DataFrame``: one row per flight, the same columns in the same
+        order. Needs pandas (``pip install "quadctl[pandas]"``)."""
+        from .tables import table_dataframe
+
+        return table_dataframe(self.table)
+
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
         path = Path(path)
         cols = list(self.table)

@@ -30,7 +30,7 @@ def resolve_scenario(name_or_path: str) -> Scenario:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from . import plot
-    from .io import save_arrays, save_metrics
+    from .io import save_arrays, save_csv, save_metrics
     from .metrics import metrics_table
     from .simulate import simulate
 
@@ -43,12 +43,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         stem = f"{scenario.name}_{controller}"
         save_arrays(r, out / f"{stem}.npz")
         save_metrics(r, out / f"{stem}.json")
+        if args.csv:
+            save_csv(r, out / f"{stem}.csv")
         if not r.completed:
             print(f"{controller}: {r.status} - {r.message}", file=sys.stderr)
         results.append(r)
     figures = plot.save_figures(results, out, prefix=f"{scenario.name}")
     print(metrics_table(results))
-    print(f"\nwrote {2 * len(results)} data files and {len(figures)} figures to {out}")
+    print(f"\nwrote {(3 if args.csv else 2) * len(results)} data files and {len(figures)} figures to {out}")
     return 0
 
 
@@ -87,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--backend", choices=BACKENDS, default="rust")
     run.add_argument("--out", default="out", help="output folder (default ./out)")
+    run.add_argument("--csv", action="store_true", help="also write every sample of each flight as a .csv file")
     run.set_defaults(func=_cmd_run)
 
     sc = sub.add_parser("scenarios", help="list the shipped scenarios")

@@ -1,7 +1,8 @@
-"""Writing results to disk: arrays as ``.npz``, metrics as ``.json``."""
+"""Writing results to disk: arrays as ``.npz``, metrics as ``.json``, samples as ``.csv``."""
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 from pathlib import Path
@@ -11,7 +12,7 @@ import numpy as np
 
 from .result import SimResult
 
-__all__ = ["save_arrays", "save_metrics", "load_arrays", "jsonable"]
+__all__ = ["save_arrays", "save_metrics", "load_arrays", "save_csv", "load_csv", "jsonable"]
 
 
 def save_arrays(result: SimResult, path: str | Path) -> Path:
@@ -26,6 +27,41 @@ def save_arrays(result: SimResult, path: str | Path) -> Path:
 def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
     with np.load(Path(path)) as data:
         return {k: data[k] for k in data.files}
+
+
+def save_csv(result: SimResult, path: str | Path) -> Path:
+    """One row per recorded sample, one column per component (:func:`quadctl.tables.sample_columns`:
+    ``t, x, ..., psid, x_r, ..., psid_r, T, tau1, tau2, tau3,`` then the diagnostics), a header
+    row of the column names. Floats are written as ``repr`` gives them (the shortest text that
+    reads back to the same double; ``nan``, ``inf``), integers as integers, so the file reads
+    back to the arrays exactly."""
+    from .tables import sample_columns
+
+    path = Path(path)
+    columns = sample_columns(result)
+    text = [_csv_texts(v) for v in columns.values()]
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(columns)
+        writer.writerows(zip(*text, strict=True))
+    return path
+
+
+def _csv_texts(values: np.ndarray) -> list[str]:
+    if np.issubdtype(values.dtype, np.integer) or values.dtype == np.bool_:
+        return [str(int(v)) for v in values.tolist()]
+    return [repr(float(v)) for v in values.tolist()]
+
+
+def load_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """A file written by :func:`save_csv` as ``{column: float64 array}``."""
+    with Path(path).open(newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        return {}
+    header, body = rows[0], rows[1:]
+    values = np.array([[float(x) for x in row] for row in body], dtype=np.float64).reshape(len(body), len(header))
+    return {name: values[:, i].copy() for i, name in enumerate(header)}
 
 
 def jsonable(value: Any) -> Any:

@@ -16,6 +16,8 @@ by channel. Every function returns a :class:`matplotlib.figure.Figure`; none of 
 
 :func:`save_figures` writes the five result figures as PNG files. When no display is available
 (and no backend was chosen), matplotlib is switched to the non-interactive "Agg" backend.
+matplotlib is imported when the first figure is drawn, not with this module, so that
+``import quadctl`` stays light.
 """
 
 from __future__ import annotations
@@ -25,15 +27,17 @@ import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import ModuleType
+from typing import TYPE_CHECKING
 
-import matplotlib
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 
 from .errors import ParameterError
 from .result import SimResult
 from .scenario import CHANNELS, Scenario
+
+if TYPE_CHECKING:  # annotations only: matplotlib is imported when a figure is drawn
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = [
     "FIGURES",
@@ -82,6 +86,8 @@ def _headless() -> bool:
 def _pyplot() -> ModuleType:
     """``matplotlib.pyplot``, imported on first use; with no display and no backend chosen, the
     "Agg" backend is selected first."""
+    import matplotlib
+
     if _headless():
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -114,6 +120,8 @@ def _labels(results: list[SimResult]) -> list[str]:
 
 
 def _colors(n: int) -> list[str]:
+    import matplotlib
+
     cycle = matplotlib.rcParams["axes.prop_cycle"].by_key().get("color", ["C0"])
     return [cycle[i % len(cycle)] for i in range(n)]
 

@@ -68,6 +68,14 @@ class SimResult:
     def attitude_error(self) -> np.ndarray:
         return self.error[:, 3:6]
 
+    def to_dataframe(self) -> Any:
+        """A ``pandas.DataFrame`` with one row per sample and one column per component
+        (``t``, ``x`` ... ``psid``, ``x_r`` ... ``psid_r``, ``T`` ... ``tau3``, diagnostics); see
+        :mod:`quadctl.tables`. Needs pandas (``pip install "quadctl[pandas]"``)."""
+        from .tables import result_dataframe
+
+        return result_dataframe(self)
+
     def __repr__(self) -> str:
         return (
             f"SimResult(scenario={self.scenario.name!r}, controller={self.controller!r}, backend={self.backend!r}, "

@@ -1,0 +1,40 @@
+"""Files of a flight: the per-sample CSV reads back to the arrays exactly."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+
+import quadctl
+from quadctl.io import load_csv, save_csv
+from quadctl.result import STATE_LABELS
+
+
+def _short(name: str, duration: float) -> quadctl.Scenario:
+    return quadctl.scenario(name).replace(duration=duration, disturbances=quadctl.Disturbances())
+
+
+def test_csv_reads_back_to_the_arrays_exactly(tmp_path):
+    r = quadctl.simulate(_short("paper-4.3", 3.0), controller="bs-nlhinf")
+    path = save_csv(r, tmp_path / "flight.csv")
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    assert rows[0][:13] == ["t", *STATE_LABELS]
+    assert len(rows) == len(r.t) + 1 and {len(row) for row in rows} == {len(rows[0])}
+    back = load_csv(path)
+    assert np.array_equal(back["t"], r.t)
+    assert np.array_equal(np.column_stack([back[s] for s in STATE_LABELS]), r.state)
+    assert np.array_equal(np.column_stack([back[f"{s}_r"] for s in STATE_LABELS]), r.reference)
+    assert np.array_equal(np.column_stack([back[c] for c in ("T", "tau1", "tau2", "tau3")]), r.control)
+    assert np.array_equal(back["w_norm"], r.diagnostics["w_norm"])
+    assert np.array_equal(back["flags"], r.diagnostics["flags"].astype(np.float64))
+    assert all(float(x) == int(x) for x in (row[rows[0].index("flags")] for row in rows[1:]))
+
+
+def test_non_finite_values_round_trip(tmp_path):
+    r = quadctl.simulate(_short("paper-4.1", 0.01))
+    r.state[1, 0], r.state[2, 1], r.state[3, 2] = np.nan, np.inf, -np.inf
+    r.state[4, 3] = 5e-324  # the smallest subnormal
+    back = load_csv(save_csv(r, tmp_path / "odd.csv"))
+    assert np.array_equal(np.column_stack([back[s] for s in STATE_LABELS]), r.state, equal_nan=True)
