@@ -26,6 +26,7 @@ pub mod mixer;
 pub mod noise;
 pub mod params;
 pub mod trajectory;
+pub mod vehicle;
 
 #[cfg(feature = "std")]
 pub mod recording;
