@@ -1,0 +1,119 @@
+/*
+ * quadctl.h - the quadctl controllers (adaptive RBFNN / integral sliding mode control and the
+ * paper's baselines) for C and C++ flight software.
+ *
+ * Library: rust/quadctl-ffi, built for firmware with
+ *     cargo build -p quadctl-ffi --no-default-features --profile firmware [--target <mcu triple>]
+ * (target/<triple>/firmware/libquadctl_ffi.a: no_std, no allocator, no libc beyond memcpy).
+ * Usage, units and frames: docs/embedded.md.
+ *
+ * The caller owns all memory: a quadctl_controller is QUADCTL_CONTROLLER_SIZE bytes aligned to
+ * QUADCTL_CONTROLLER_ALIGN (quadctl_controller_storage declares such storage; a static or a
+ * stack variable). Nothing is allocated, nothing blocks, nothing unwinds into the caller.
+ * Every int-returning function returns QUADCTL_OK or a negative QUADCTL_ERR_* code.
+ * One controller must not be used by two threads at once; distinct controllers are independent.
+ *
+ * This header is written by hand; a test checks its constants against the library and its
+ * function names against the library's exported symbols (tests/test_ffi.py).
+ */
+#ifndef QUADCTL_H
+#define QUADCTL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- Storage ------------------------------------------------------------------------------ */
+
+/* Bytes and alignment of a quadctl_controller (also returned by the functions below). */
+#define QUADCTL_CONTROLLER_SIZE 1024
+#define QUADCTL_CONTROLLER_ALIGN 8
+
+/* Opaque: only ever used through a pointer to the caller's storage. */
+typedef struct quadctl_controller quadctl_controller;
+
+#ifdef __cplusplus
+#define QUADCTL_ALIGNAS(n) alignas(n)
+#else
+#define QUADCTL_ALIGNAS(n) _Alignas(n)
+#endif
+
+/* Storage for one controller:
+ *     static quadctl_controller_storage storage;
+ *     quadctl_controller *c = (quadctl_controller *)&storage;                                   */
+typedef struct quadctl_controller_storage {
+    QUADCTL_ALIGNAS(QUADCTL_CONTROLLER_ALIGN) unsigned char bytes[QUADCTL_CONTROLLER_SIZE];
+} quadctl_controller_storage;
+
+/* ---- Return codes ------------------------------------------------------------------------- */
+
+#define QUADCTL_OK 0
+#define QUADCTL_ERR_NULL_POINTER (-1)        /* a pointer argument was NULL */
+#define QUADCTL_ERR_MISALIGNED (-2)          /* controller not QUADCTL_CONTROLLER_ALIGN-aligned, or an array not double-aligned */
+#define QUADCTL_ERR_UNKNOWN_CONTROLLER (-3)  /* not rbfnn-intsmc, pd-intsmc, bs-nlhinf, intbs-nlhinf, ... */
+#define QUADCTL_ERR_UNKNOWN_VEHICLE (-4)     /* not a vehicle preset (paper, ...) */
+#define QUADCTL_ERR_BAD_RATE (-5)            /* rate_hz not finite and > 0 */
+#define QUADCTL_ERR_INVALID_CONFIG (-6)      /* the vehicle's parameters or the gains were rejected */
+#define QUADCTL_ERR_NOT_INITIALIZED (-7)     /* used before a successful init (or after a failed one) */
+#define QUADCTL_ERR_NON_FINITE_INPUT (-8)    /* NaN or infinite t, state or reference; controller not advanced */
+#define QUADCTL_ERR_NON_FINITE_OUTPUT (-9)   /* NaN or infinite output; out not written; reset before reuse */
+#define QUADCTL_ERR_PANIC (-10)              /* internal error caught (hosted builds only); re-init needed */
+
+/* A static, NUL-terminated message for a return code; never NULL. */
+const char *quadctl_error_message(int code);
+
+/* ---- Controller --------------------------------------------------------------------------- */
+
+size_t quadctl_controller_size(void);
+size_t quadctl_controller_align(void);
+
+/* Build controller `name` ("rbfnn-intsmc": the paper's; "pd-intsmc", "bs-nlhinf",
+ * "intbs-nlhinf": its baselines) for the paper's vehicle (Table 1) with the paper's gains,
+ * running at `rate_hz`. Re-initialising replaces the controller; on an error `c` is left not
+ * initialised. */
+int quadctl_controller_init(quadctl_controller *c, const char *name, double rate_hz);
+
+/* The same for the vehicle preset `vehicle` ("paper", ...). */
+int quadctl_controller_init_vehicle(quadctl_controller *c, const char *name, const char *vehicle,
+                                    double rate_hz);
+
+/* One control period of 1 / rate_hz seconds; call it exactly once per period.
+ *   state     [x, y, z, phi, theta, psi, xd, yd, zd, phid, thetad, psid]: earth frame, z up (m,
+ *             m/s), ZYX Euler angles and their rates (rad, rad/s; Euler rates, not body rates)
+ *   reference [x_r, y_r, z_r, xd_r, yd_r, zd_r, xdd_r, ydd_r, zdd_r, psi_r, psid_r, psidd_r]
+ *   out       [T, tau1, tau2, tau3]: collective thrust (N) and the generalized torque of the
+ *             Euler-angle coordinates (N m); body torque = W(eta)^-T tau (docs/embedded.md)
+ * `out` may alias `state` or `reference`. On an error `out` is not written. */
+int quadctl_controller_update(quadctl_controller *c, double t, const double state[12],
+                              const double reference[12], double out[4]);
+
+/* Back to the state right after init (before arming, and whenever re-engaged). Does nothing if
+ * `c` is NULL, misaligned or not initialised. */
+void quadctl_controller_reset(quadctl_controller *c);
+
+/* Bits of quadctl_diagnostics.flags. */
+#define QUADCTL_FLAG_PHI_CLAMP 1    /* the arcsin argument of phi_r (eq. 25) was clamped */
+#define QUADCTL_FLAG_THETA_CLAMP 2  /* the arcsin argument of theta_r (eq. 25) was clamped */
+#define QUADCTL_FLAG_THRUST_FLOOR 4 /* the commanded thrust was raised to its floor */
+
+/* What the last update computed besides its output (all zero before the first update). */
+typedef struct quadctl_diagnostics {
+    double eta_r[3];            /* filtered attitude reference (rad) */
+    double eta_r_d[3];          /* and its rate (rad/s) */
+    double eta_r_dd[3];         /* and its acceleration (rad/s^2) */
+    double f_hat[3];            /* the network's estimate of f (eq. 17); 0 without a network */
+    double w_norm;              /* Frobenius norm of the network weights */
+    double attitude_command[2]; /* unfiltered [phi_r, theta_r] of eq. (25) (rad) */
+    uint32_t flags;             /* QUADCTL_FLAG_* bits */
+} quadctl_diagnostics;
+
+int quadctl_controller_diagnostics(const quadctl_controller *c, quadctl_diagnostics *out);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* QUADCTL_H */

@@ -1,0 +1,92 @@
+//! The return codes of the C ABI (`QUADCTL_OK`, `QUADCTL_ERR_*` in `include/quadctl.h`) and
+//! their messages.
+
+use core::ffi::{c_char, c_int, CStr};
+
+/// Success.
+pub const QUADCTL_OK: c_int = 0;
+/// A pointer argument was null.
+pub const QUADCTL_ERR_NULL_POINTER: c_int = -1;
+/// A pointer argument was not aligned for its type (the controller to
+/// `QUADCTL_CONTROLLER_ALIGN`, the arrays to `double`).
+pub const QUADCTL_ERR_MISALIGNED: c_int = -2;
+/// The controller name is not one of the core's `ControllerKind` names.
+pub const QUADCTL_ERR_UNKNOWN_CONTROLLER: c_int = -3;
+/// The vehicle name is not one of the core's vehicle presets.
+pub const QUADCTL_ERR_UNKNOWN_VEHICLE: c_int = -4;
+/// The control rate is not finite and > 0.
+pub const QUADCTL_ERR_BAD_RATE: c_int = -5;
+/// The core rejected the vehicle's parameters or the gains.
+pub const QUADCTL_ERR_INVALID_CONFIG: c_int = -6;
+/// The controller was not initialised (or its last init failed).
+pub const QUADCTL_ERR_NOT_INITIALIZED: c_int = -7;
+/// `t`, a state or a reference entry was NaN or infinite; the controller did not advance.
+pub const QUADCTL_ERR_NON_FINITE_INPUT: c_int = -8;
+/// The update produced a NaN or infinite output; `out` was not written, the controller's
+/// internal states may be poisoned: reset it before using it again.
+pub const QUADCTL_ERR_NON_FINITE_OUTPUT: c_int = -9;
+/// A bug inside the library was caught (builds with the `std` feature only); the controller is
+/// no longer initialised.
+pub const QUADCTL_ERR_PANIC: c_int = -10;
+
+/// Every code with its message, in the header's order.
+pub const CODES: [(c_int, &CStr); 11] = [
+    (QUADCTL_OK, c"ok"),
+    (QUADCTL_ERR_NULL_POINTER, c"null pointer"),
+    (QUADCTL_ERR_MISALIGNED, c"misaligned pointer"),
+    (
+        QUADCTL_ERR_UNKNOWN_CONTROLLER,
+        c"unknown controller name (rbfnn-intsmc, pd-intsmc, bs-nlhinf, intbs-nlhinf, ...)",
+    ),
+    (
+        QUADCTL_ERR_UNKNOWN_VEHICLE,
+        c"unknown vehicle name (paper, ...)",
+    ),
+    (QUADCTL_ERR_BAD_RATE, c"rate_hz must be finite and > 0"),
+    (
+        QUADCTL_ERR_INVALID_CONFIG,
+        c"the vehicle's parameters or the gains were rejected",
+    ),
+    (QUADCTL_ERR_NOT_INITIALIZED, c"controller not initialised"),
+    (
+        QUADCTL_ERR_NON_FINITE_INPUT,
+        c"non-finite t, state or reference (controller not advanced)",
+    ),
+    (
+        QUADCTL_ERR_NON_FINITE_OUTPUT,
+        c"non-finite output (out not written; reset the controller)",
+    ),
+    (
+        QUADCTL_ERR_PANIC,
+        c"internal error (caught panic; controller no longer initialised)",
+    ),
+];
+
+/// `const char *quadctl_error_message(int code)`: a static, NUL-terminated message for `code`
+/// ("unknown error code" for a code that is none of the above). Never null.
+#[no_mangle]
+pub extern "C" fn quadctl_error_message(code: c_int) -> *const c_char {
+    CODES
+        .iter()
+        .find(|(c, _)| *c == code)
+        .map_or(c"unknown error code", |(_, m)| m)
+        .as_ptr()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_are_distinct_and_have_messages() {
+        for (i, (code, _)) in CODES.iter().enumerate() {
+            assert_eq!(*code, -(i as c_int), "codes run 0, -1, -2, ... in order");
+            let m = unsafe { CStr::from_ptr(quadctl_error_message(*code)) };
+            assert!(!m.is_empty());
+        }
+        let m = unsafe { CStr::from_ptr(quadctl_error_message(-999)) };
+        assert_eq!(m.to_str().unwrap(), "unknown error code");
+        let m = unsafe { CStr::from_ptr(quadctl_error_message(QUADCTL_ERR_BAD_RATE)) };
+        assert!(m.to_str().unwrap().contains("rate_hz"));
+    }
+}
