@@ -8,14 +8,13 @@ seed and the run's index alone, so any run can be re-flown on its own (:func:`ru
 
 from __future__ import annotations
 
-import concurrent.futures
 import json
 import math
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,6 +24,9 @@ from .errors import ParameterError
 from .result import SimResult
 from .scenario import CHANNELS, Scenario
 from .simulate import check_controller, record_every, result_from_core
+
+if TYPE_CHECKING:  # imported where used, to keep `import quadctl` light
+    import concurrent.futures
 
 __all__ = [
     "BatchResult",
@@ -238,7 +240,8 @@ def _result(scenario: Scenario, controller: str, raw: dict[str, Any]) -> SimResu
 # --- Monte Carlo -------------------------------------------------------------------------
 
 
-Distribution = tuple | Callable[[np.random.Generator], float]
+if TYPE_CHECKING:  # an alias for annotations; at run time it would import numpy.random
+    Distribution = tuple | Callable[[np.random.Generator], float]
 
 
 def _draw(name: str, spec: Any, rng: np.random.Generator) -> float:
@@ -468,7 +471,9 @@ def monte_carlo(
                 executor.submit(_mc_chunk, scenario, vary, seed, indices(start), controller, every, 1): start
                 for start in todo
             }
-            for fut in concurrent.futures.as_completed(futures):
+            from concurrent.futures import as_completed
+
+            for fut in as_completed(futures):
                 finished(futures[fut], *fut.result())
     finally:
         if bar is not None:

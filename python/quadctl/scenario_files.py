@@ -19,11 +19,9 @@ wrapped with the file and the key.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import os
-from collections.abc import Callable
-from importlib import resources
+from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from .errors import ParameterError, ScenarioError
@@ -117,7 +115,7 @@ class _Table:
         self.data: dict[str, Any] = data
         for key in data:
             if key not in allowed:
-                hint = difflib.get_close_matches(key, allowed, n=1)
+                hint = _close_match(key, allowed)
                 did_you_mean = f"; did you mean {hint[0]!r}?" if hint else ""
                 raise ScenarioError(
                     f"{source}: unknown key {self.key(key)} (allowed here: {', '.join(allowed)}){did_you_mean}"
@@ -384,7 +382,16 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     return _parse_bytes(raw, source, os.path.basename(source).removesuffix(".toml"))
 
 
+def _close_match(word: str, candidates: Sequence[str]) -> list[str]:
+    """The closest candidate for a misspelt name (``difflib``, imported on this error path only)."""
+    import difflib
+
+    return difflib.get_close_matches(word, candidates, n=1)
+
+
 def _builtin_files() -> dict[str, Any]:
+    from importlib import resources
+
     folder = resources.files(__package__).joinpath(_PACKAGE_DATA_DIR)
     return {
         entry.name[: -len(".toml")]: entry
@@ -397,7 +404,7 @@ def builtin_scenario(name: str) -> Scenario:
     """One of the scenarios shipped with quadctl, by name (e.g. ``"paper-4.1"``)."""
     files = _builtin_files()
     if not isinstance(name, str) or name not in files:
-        hint = difflib.get_close_matches(str(name), list(files), n=1)
+        hint = _close_match(str(name), list(files))
         did_you_mean = f"; did you mean {hint[0]!r}?" if hint else ""
         raise ScenarioError(f"no built-in scenario named {name!r} (available: {', '.join(files)}){did_you_mean}")
     return _parse_bytes(files[name].read_bytes(), files[name].name, name)
