@@ -154,6 +154,47 @@ def test_c_program_reports_errors_by_code_and_message(built):
         assert f"({code})" in p.stderr, p.stderr
 
 
+CPP_PROGRAM = r"""
+#include "quadctl.h"
+#include <cstdio>
+
+static_assert(sizeof(quadctl_controller_storage) == QUADCTL_CONTROLLER_SIZE, "storage size");
+static_assert(alignof(quadctl_controller_storage) == QUADCTL_CONTROLLER_ALIGN, "storage alignment");
+static_assert(sizeof(quadctl_diagnostics) == 128, "diagnostics layout");
+
+int main() {
+    static quadctl_controller_storage storage;
+    auto *c = reinterpret_cast<quadctl_controller *>(&storage);
+    if (quadctl_controller_size() != sizeof storage) return 10;
+    if (quadctl_controller_update(c, 0.0, nullptr, nullptr, nullptr) != QUADCTL_ERR_NOT_INITIALIZED) return 11;
+    int code = quadctl_controller_init(c, "pd-intsmc", 1000.0);
+    if (code != QUADCTL_OK) return 12;
+    const double state[12] = {0.5, 0.0, 1.0};
+    const double reference[12] = {0.5, 0.0, 1.0};
+    double out[4];
+    code = quadctl_controller_update(c, 0.0, state, reference, out);
+    std::printf("%d %a %a %a %a\n", code, out[0], out[1], out[2], out[3]);
+    return code == QUADCTL_OK ? 0 : 13;
+}
+"""
+
+
+def test_header_serves_cpp(built, tmp_path):
+    """A C++ flight stack (PX4) includes the same header: it compiles as C++17 and the layouts
+    are those of the library."""
+    if shutil.which("c++") is None:
+        pytest.skip("needs a C++ compiler")
+    src, exe = tmp_path / "use.cpp", tmp_path / "use"
+    src.write_text(CPP_PROGRAM)
+    flags = ["-std=c++17", "-Wall", "-Wextra", "-Werror", f"-I{FFI / 'include'}"]
+    subprocess.run(["c++", *flags, str(src), str(built.static), "-o", str(exe)], check=True)
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
+    assert out[0] == "0"
+    hover = quadctl.Controller("pd-intsmc").update(0.0, [0.5, 0.0, 1.0] + [0.0] * 9, [0.5, 0.0, 1.0] + [0.0] * 9)
+    assert [float.fromhex(x) for x in out[1:]] == list(hover)
+    assert hover[0] == pytest.approx(0.74 * 9.81)  # at rest on the reference: the weight, no torque
+
+
 def _doc_snippets() -> list[str]:
     text = (ROOT / "docs" / "embedded.md").read_text()
     return re.findall(r"```c\n(.*?)```", text, flags=re.S)

@@ -637,6 +637,16 @@ mod tests {
     }
 
     #[test]
+    fn a_panic_becomes_a_code_not_an_unwind() {
+        assert_eq!(guarded(|| QUADCTL_ERR_BAD_RATE), QUADCTL_ERR_BAD_RATE);
+        let hook = std::panic::take_hook();
+        std::panic::set_hook(Box::new(|_| {})); // keep the expected panic's message off the test output
+        let code = guarded(|| panic!("a bug"));
+        std::panic::set_hook(hook);
+        assert_eq!(code, QUADCTL_ERR_PANIC);
+    }
+
+    #[test]
     fn out_may_alias_the_inputs() {
         let mut s = Storage::new();
         let c = s.ptr();
