@@ -430,6 +430,7 @@ mod tests {
             uncertainty: false,
             rate_hz,
             substeps: 1,
+            plant: Default::default(),
             duration: 0.6,
         }
     }
