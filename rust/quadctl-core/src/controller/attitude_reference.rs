@@ -96,6 +96,11 @@ impl CommandFilter {
         self.initialized = false;
     }
 
+    /// Whether the filter's state `y, y'` is finite.
+    pub fn is_finite(&self) -> bool {
+        self.y.is_finite() && self.yd.is_finite()
+    }
+
     /// Output `[y, y', y'']` for input `c`, then advance by `h`. The first call after a reset
     /// starts the filter at rest on its input.
     pub fn update(&mut self, c: f64, h: f64) -> [f64; 3] {

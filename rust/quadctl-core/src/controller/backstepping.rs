@@ -3,6 +3,7 @@
 
 use nalgebra::Vector3;
 
+use super::guard::all_finite;
 use super::hierarchical::PositionLaw;
 use super::{Diagnostics, Gains};
 use crate::dynamics::{position, velocity, State};
@@ -38,6 +39,10 @@ impl Backstepping {
 impl PositionLaw for Backstepping {
     fn reset(&mut self) {
         self.chi = Vector3::zeros();
+    }
+
+    fn nonfinite_state(&self) -> Option<&'static str> {
+        (!all_finite(self.chi.iter())).then_some("position integral chi")
     }
 
     fn desired_acceleration(

@@ -12,6 +12,11 @@ use crate::trajectory::RefSample;
 /// A translational law: the desired acceleration `a` (with `g e3`) the thrust must produce.
 pub trait PositionLaw {
     fn reset(&mut self);
+    /// The first of the law's internal states that is not finite, by name (see
+    /// [`Controller::nonfinite_state`]); `None` for a law without states.
+    fn nonfinite_state(&self) -> Option<&'static str> {
+        None
+    }
     /// One period of length `h`; may fill `f_hat` and `w_norm` of `diag`.
     fn desired_acceleration(
         &mut self,
@@ -26,6 +31,11 @@ pub trait PositionLaw {
 /// A rotational law: the generalized torques `tau` that track the attitude references.
 pub trait AttitudeLaw {
     fn reset(&mut self);
+    /// The first of the law's internal states that is not finite, by name (see
+    /// [`Controller::nonfinite_state`]); `None` for a law without states.
+    fn nonfinite_state(&self) -> Option<&'static str> {
+        None
+    }
     /// One period of length `h`; `trig` holds the sines and cosines of the measured attitude
     /// of `s` (for `M(eta)` and `C(eta, eta_d)`).
     fn torque(
@@ -107,5 +117,13 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
 
     fn period(&self) -> f64 {
         self.h
+    }
+
+    fn nonfinite_state(&self) -> Option<&'static str> {
+        self.position
+            .nonfinite_state()
+            .or_else(|| self.attitude.nonfinite_state())
+            .or_else(|| (!self.phi_filter.is_finite()).then_some("phi command filter"))
+            .or_else(|| (!self.theta_filter.is_finite()).then_some("theta command filter"))
     }
 }

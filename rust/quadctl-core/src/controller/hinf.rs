@@ -4,6 +4,7 @@
 use nalgebra::Vector3;
 
 use super::attitude_reference::AttitudeRef;
+use super::guard::all_finite;
 use super::hierarchical::AttitudeLaw;
 use super::Gains;
 use crate::dynamics::{attitude, attitude_rate, EulerTrig, State};
@@ -43,6 +44,10 @@ impl HinfAttitude {
 impl AttitudeLaw for HinfAttitude {
     fn reset(&mut self) {
         self.integral = Vector3::zeros();
+    }
+
+    fn nonfinite_state(&self) -> Option<&'static str> {
+        (!all_finite(self.integral.iter())).then_some("attitude integral")
     }
 
     fn torque(

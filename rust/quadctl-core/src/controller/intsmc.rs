@@ -3,6 +3,7 @@
 use nalgebra::Vector3;
 
 use super::attitude_reference::AttitudeRef;
+use super::guard::all_finite;
 use super::hierarchical::AttitudeLaw;
 use super::{Gains, Sigmoid};
 use crate::dynamics::{attitude, attitude_rate, EulerTrig, State};
@@ -46,6 +47,16 @@ impl AttitudeLaw for IntSmcAttitude {
     fn reset(&mut self) {
         self.int_w = Vector3::zeros();
         self.int_n = Vector3::zeros();
+    }
+
+    fn nonfinite_state(&self) -> Option<&'static str> {
+        if !all_finite(self.int_w.iter()) {
+            Some("outer integral int_w")
+        } else if !all_finite(self.int_n.iter()) {
+            Some("inner integral int_n")
+        } else {
+            None
+        }
     }
 
     fn torque(

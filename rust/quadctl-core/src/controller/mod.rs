@@ -6,6 +6,7 @@
 mod attitude_reference;
 mod backstepping;
 mod gains;
+pub mod guard;
 mod hierarchical;
 mod hinf;
 mod intsmc;
@@ -14,6 +15,7 @@ mod rbfnn;
 pub use attitude_reference::{thrust_and_attitude, AttitudeCommand, AttitudeRef, CommandFilter};
 pub use backstepping::Backstepping;
 pub use gains::Gains;
+pub use guard::Fault;
 pub use hierarchical::{AttitudeLaw, Hierarchical, PositionLaw};
 pub use hinf::HinfAttitude;
 pub use intsmc::IntSmcAttitude;
@@ -65,6 +67,31 @@ pub trait Controller {
     /// The control period `1 / rate_hz` (s) the controller was built for: every update
     /// advances its internal states by this much.
     fn period(&self) -> f64;
+
+    /// The first internal state (network weights, an integral, a command filter) that is not
+    /// finite, by name, or `None`. [`try_update`](Self::try_update) refuses an update that
+    /// would leave one. The default suits a controller without internal states; a controller
+    /// with states must override it.
+    fn nonfinite_state(&self) -> Option<&'static str> {
+        None
+    }
+
+    /// One control period, checked (module [`guard`]): a non-finite `t`, state or reference
+    /// is refused before anything is touched, and an update that would return a non-finite
+    /// output or leave a non-finite internal state is undone. On `Err` the controller is
+    /// exactly as it was before the call (diagnostics included). Allocation-free: the undo is
+    /// a copy of the controller taken on the stack before the update.
+    fn try_update(
+        &mut self,
+        t: f64,
+        state: &State,
+        reference: &RefSample,
+    ) -> Result<[f64; 4], Fault>
+    where
+        Self: Clone,
+    {
+        guard::checked_update(self, t, state, reference)
+    }
 }
 
 /// The controllers quadctl ships, by name.
@@ -187,6 +214,13 @@ impl Controller for AnyController {
         match self {
             AnyController::Rbfnn(c) => c.period(),
             AnyController::Backstepping(c) => c.period(),
+        }
+    }
+
+    fn nonfinite_state(&self) -> Option<&'static str> {
+        match self {
+            AnyController::Rbfnn(c) => c.nonfinite_state(),
+            AnyController::Backstepping(c) => c.nonfinite_state(),
         }
     }
 }

@@ -2,6 +2,7 @@
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
+use super::guard::all_finite;
 use super::hierarchical::PositionLaw;
 use super::{Diagnostics, Gains};
 use crate::dynamics::{position, velocity, State};
@@ -110,6 +111,10 @@ impl RbfnnPosition {
 impl PositionLaw for RbfnnPosition {
     fn reset(&mut self) {
         self.net.weights = SMatrix::zeros();
+    }
+
+    fn nonfinite_state(&self) -> Option<&'static str> {
+        (!all_finite(self.net.weights.iter())).then_some("network weights")
     }
 
     fn desired_acceleration(

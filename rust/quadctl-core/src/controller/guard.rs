@@ -1,0 +1,356 @@
+//! The controller's guard: a checked update that refuses non-finite inputs before touching any
+//! internal state, and undoes an update that would return a non-finite output or leave a
+//! non-finite weight, integral or filter state behind.
+//!
+//! Why it is needed: one NaN in the measured state makes the network weights NaN for good, and
+//! one infinite roll angle drives both IntSMC integrals to -infinity, after which the output is
+//! a finite but saturated torque forever, which an "outputs are finite" check does not see.
+//! [`Controller::try_update`](super::Controller::try_update) checks, in order:
+//!
+//! 1. the inputs `t`, `state` and `reference` ([`check_inputs`]): a non-finite value is refused
+//!    before the controller is touched;
+//! 2. the output `[T, tau1, tau2, tau3]` and every internal state after the update (finite
+//!    inputs of absurd size can still overflow): if any is non-finite, the controller is put
+//!    back exactly as it was before the call (a copy taken before the update; no heap).
+//!
+//! A refused update leaves the controller as if the call had not happened, so a controller that
+//! skips bad samples computes, on the good ones, exactly what a controller that never saw the
+//! bad ones computes. Everything here is `no_std` and allocation-free; [`Fault::code`] gives a
+//! number for telemetry or a C caller.
+
+use core::fmt;
+
+use super::Controller;
+use crate::dynamics::State;
+use crate::trajectory::RefSample;
+
+/// Names of the 12 state components, in order.
+pub const STATE_NAMES: [&str; 12] = [
+    "x", "y", "z", "phi", "theta", "psi", "xd", "yd", "zd", "phid", "thetad", "psid",
+];
+/// Names of the 12 reference components in the layout of [`RefSample::to_array`]:
+/// `[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]`.
+pub const REFERENCE_NAMES: [&str; 12] = [
+    "x_r", "y_r", "z_r", "xd_r", "yd_r", "zd_r", "xdd_r", "ydd_r", "zdd_r", "psi_r", "psid_r",
+    "psidd_r",
+];
+/// Names of the four outputs.
+pub const OUTPUT_NAMES: [&str; 4] = ["T", "tau1", "tau2", "tau3"];
+
+/// The input of an update a [`Fault::NonFiniteInput`] is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Input {
+    /// The time `t`.
+    Time,
+    /// The measured 12-state.
+    State,
+    /// The reference sample, in the layout of [`RefSample::to_array`].
+    Reference,
+}
+
+impl Input {
+    /// `"t"`, `"state"` or `"reference"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Input::Time => "t",
+            Input::State => "state",
+            Input::Reference => "reference",
+        }
+    }
+}
+
+/// Why a checked update was refused. The controller is left exactly as it was before the call.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fault {
+    /// An input value is NaN or infinite: `t` (index 0), `state[index]` or `reference[index]`.
+    NonFiniteInput {
+        input: Input,
+        index: usize,
+        value: f64,
+    },
+    /// The update would have returned a non-finite `output[index]` (`[T, tau1, tau2, tau3]`).
+    NonFiniteOutput { index: usize, value: f64 },
+    /// The update would have left the internal state `state` (e.g. `"network weights"`)
+    /// non-finite.
+    NonFiniteState { state: &'static str },
+}
+
+impl Fault {
+    /// A number for the fault, for telemetry and C callers: `0x100` for `t`, `0x200 + i` for
+    /// `state[i]`, `0x300 + i` for `reference[i]`, `0x400 + i` for `output[i]`, `0x500` for an
+    /// internal state.
+    pub fn code(&self) -> u16 {
+        match *self {
+            Fault::NonFiniteInput { input, index, .. } => {
+                let base = match input {
+                    Input::Time => 0x100,
+                    Input::State => 0x200,
+                    Input::Reference => 0x300,
+                };
+                base + index as u16
+            }
+            Fault::NonFiniteOutput { index, .. } => 0x400 + index as u16,
+            Fault::NonFiniteState { .. } => 0x500,
+        }
+    }
+
+    /// The name of the component the fault is about: `"t"`, `"phi"`, `"xdd_r"`, `"T"` or the
+    /// internal state.
+    pub fn component(&self) -> &'static str {
+        match *self {
+            Fault::NonFiniteInput { input, index, .. } => match input {
+                Input::Time => "t",
+                Input::State => STATE_NAMES[index],
+                Input::Reference => REFERENCE_NAMES[index],
+            },
+            Fault::NonFiniteOutput { index, .. } => OUTPUT_NAMES[index],
+            Fault::NonFiniteState { state } => state,
+        }
+    }
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Fault::NonFiniteInput {
+                input: Input::Time,
+                value,
+                ..
+            } => write!(f, "t is {value}"),
+            Fault::NonFiniteInput {
+                input,
+                index,
+                value,
+            } => write!(
+                f,
+                "{}[{index}] ({}) is {value}",
+                input.name(),
+                self.component()
+            ),
+            Fault::NonFiniteOutput { index, value } => write!(
+                f,
+                "the update would return a non-finite output[{index}] ({}) = {value}",
+                OUTPUT_NAMES[index]
+            ),
+            Fault::NonFiniteState { state } => {
+                write!(f, "the update would make the {state} non-finite")
+            }
+        }
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for Fault {}
+
+/// The first non-finite value among `t`, `state` and `reference`, as a fault.
+#[inline]
+pub fn check_inputs(t: f64, state: &State, reference: &RefSample) -> Result<(), Fault> {
+    if !t.is_finite() {
+        return Err(Fault::NonFiniteInput {
+            input: Input::Time,
+            index: 0,
+            value: t,
+        });
+    }
+    if let Some((index, &value)) = state.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(Fault::NonFiniteInput {
+            input: Input::State,
+            index,
+            value,
+        });
+    }
+    let r = reference.to_array();
+    if let Some((index, &value)) = r.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(Fault::NonFiniteInput {
+            input: Input::Reference,
+            index,
+            value,
+        });
+    }
+    Ok(())
+}
+
+/// The first non-finite output, as a fault.
+#[inline]
+pub fn check_output(u: &[f64; 4]) -> Result<(), Fault> {
+    match u.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        Some((index, &value)) => Err(Fault::NonFiniteOutput { index, value }),
+        None => Ok(()),
+    }
+}
+
+/// Whether every value of `values` is finite.
+#[inline]
+pub fn all_finite<'a>(values: impl IntoIterator<Item = &'a f64>) -> bool {
+    values.into_iter().all(|v| v.is_finite())
+}
+
+/// The body of [`Controller::try_update`]: the checks of this module around `update`.
+pub fn checked_update<C: Controller + Clone>(
+    controller: &mut C,
+    t: f64,
+    state: &State,
+    reference: &RefSample,
+) -> Result<[f64; 4], Fault> {
+    check_inputs(t, state, reference)?;
+    let before = controller.clone();
+    let u = controller.update(t, state, reference);
+    let fault = match check_output(&u) {
+        Err(fault) => Some(fault),
+        Ok(()) => controller
+            .nonfinite_state()
+            .map(|state| Fault::NonFiniteState { state }),
+    };
+    match fault {
+        Some(fault) => {
+            *controller = before;
+            Err(fault)
+        }
+        None => Ok(u),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::{AnyController, ControllerKind, Gains};
+    use crate::params::QuadParams;
+    use crate::trajectory::{Harmonic, Trajectory};
+
+    fn controller(kind: ControllerKind) -> AnyController {
+        AnyController::new(kind, &QuadParams::default(), &Gains::default(), 1000.0).unwrap()
+    }
+
+    /// Mid-flight-like inputs of period `k`: a state near the circle of Example 4.1.
+    fn inputs(k: u64) -> (f64, State, RefSample) {
+        let t = k as f64 * 1e-3;
+        let r = Harmonic::paper_4_1().sample(t);
+        let mut s = State::zeros();
+        for i in 0..3 {
+            s[i] = r.pos[i] + 0.05 * crate::math::sin(0.7 * t + i as f64);
+            s[6 + i] = r.vel[i] + 0.1 * crate::math::cos(1.3 * t + i as f64);
+        }
+        s[3] = 0.05 * crate::math::sin(2.0 * t);
+        s[4] = -0.04 * crate::math::cos(1.7 * t);
+        s[5] = r.psi[0] + 0.02;
+        s[9] = 0.1 * crate::math::cos(2.0 * t);
+        (t, s, r)
+    }
+
+    /// A cheap deterministic choice of about 1 % of the periods, and of what is broken.
+    fn corrupt(k: u64, s: &mut State, r: &mut RefSample, t: &mut f64) -> bool {
+        let h = k.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+        if h % 100 != 7 {
+            return false;
+        }
+        let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY][(h % 3) as usize];
+        match (h / 3) % 4 {
+            0 => s[((h / 12) % 12) as usize] = bad,
+            1 => r.pos[((h / 12) % 3) as usize] = bad,
+            2 => r.psi[((h / 12) % 3) as usize] = bad,
+            _ => *t = bad,
+        }
+        true
+    }
+
+    #[test]
+    fn bad_samples_leave_no_trace() {
+        for kind in ControllerKind::ALL {
+            let mut guarded = controller(kind);
+            let mut clean = controller(kind);
+            let mut refused = 0;
+            for k in 0..10_000 {
+                let (mut t, mut s, mut r) = inputs(k);
+                if corrupt(k, &mut s, &mut r, &mut t) {
+                    let fault = guarded.try_update(t, &s, &r).unwrap_err();
+                    assert!(matches!(fault, Fault::NonFiniteInput { .. }));
+                    refused += 1;
+                    continue;
+                }
+                let u = guarded.try_update(t, &s, &r).unwrap();
+                // Bit for bit what a controller that never saw the bad samples gives.
+                assert_eq!(u, clean.update(t, &s, &r), "{kind:?} at k = {k}");
+                assert_eq!(guarded.diagnostics(), clean.diagnostics());
+            }
+            assert!((80..=120).contains(&refused), "{refused} bad samples");
+            assert_eq!(guarded.nonfinite_state(), None);
+        }
+    }
+
+    #[test]
+    fn inputs_are_named() {
+        let (t, mut s, mut r) = inputs(3);
+        s[3] = f64::NAN;
+        let e = check_inputs(t, &s, &r).unwrap_err();
+        assert_eq!(e.to_string(), "state[3] (phi) is NaN");
+        assert_eq!((e.code(), e.component()), (0x203, "phi"));
+        s[3] = 0.0;
+        r.acc[0] = f64::NEG_INFINITY;
+        let e = check_inputs(t, &s, &r).unwrap_err();
+        assert_eq!(e.to_string(), "reference[6] (xdd_r) is -inf");
+        assert_eq!(e.code(), 0x306);
+        r.acc[0] = 0.0;
+        assert_eq!(
+            check_inputs(f64::INFINITY, &s, &r).unwrap_err().to_string(),
+            "t is inf"
+        );
+        assert!(check_inputs(t, &s, &r).is_ok());
+    }
+
+    #[test]
+    fn an_update_that_would_overflow_is_undone() {
+        // Finite but absurd inputs: the integrals would overflow to infinity (the output can
+        // still be finite: the sigmoids saturate), or the output itself would be non-finite.
+        for kind in ControllerKind::ALL {
+            let mut c = controller(kind);
+            for k in 0..100 {
+                let (t, s, r) = inputs(k);
+                c.try_update(t, &s, &r).unwrap();
+            }
+            let mut twin = c.clone();
+            let (t, mut s, r) = inputs(100);
+            s[3] = 1e308;
+            s[9] = -1e308;
+            let fault = c.try_update(t, &s, &r).unwrap_err();
+            assert!(
+                matches!(
+                    fault,
+                    Fault::NonFiniteOutput { .. } | Fault::NonFiniteState { .. }
+                ),
+                "{kind:?}: {fault:?}"
+            );
+            assert_eq!(c.nonfinite_state(), None);
+            for k in 100..200 {
+                let (t, s, r) = inputs(k);
+                assert_eq!(c.try_update(t, &s, &r).unwrap(), twin.update(t, &s, &r));
+            }
+        }
+    }
+
+    #[test]
+    fn an_integral_that_would_become_infinite_is_caught_with_a_finite_output() {
+        // The failure: the sigmoids saturate, so an infinite integral still gives a
+        // finite output. Start with the outer integral at the largest double; a roll error of
+        // 1e296 rad adds 1e293 to it (more than half its last-place step): infinity.
+        let mut c = controller(ControllerKind::RbfnnIntSmc);
+        if let AnyController::Rbfnn(h) = &mut c {
+            h.attitude.int_w[0] = f64::MAX;
+        }
+        let (t, mut s, r) = inputs(0);
+        s[3] = -1e296;
+        let mut unguarded = c.clone();
+        let u = unguarded.update(t, &s, &r);
+        assert!(u.iter().all(|x| x.is_finite()), "{u:?}");
+        assert_eq!(unguarded.nonfinite_state(), Some("outer integral int_w"));
+        assert_eq!(
+            c.try_update(t, &s, &r),
+            Err(Fault::NonFiniteState {
+                state: "outer integral int_w"
+            })
+        );
+        assert_eq!(c.nonfinite_state(), None);
+        if let AnyController::Rbfnn(h) = &c {
+            assert_eq!(h.attitude.int_w[0], f64::MAX);
+        }
+    }
+}
