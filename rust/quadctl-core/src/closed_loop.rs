@@ -5,7 +5,8 @@
 
 use nalgebra::Vector3;
 
-use crate::controller::{Controller, Diagnostics};
+use crate::controller::guard::check_inputs;
+use crate::controller::{Controller, Diagnostics, Fault};
 use crate::disturbance::Disturbances;
 use crate::dynamics::{External, HeldInput, State};
 use crate::error::{finite, positive, CoreError};
@@ -166,7 +167,13 @@ pub fn check_envelope(s: &State) -> Option<Violation> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
     Completed,
+    /// The state left the flight envelope, or the control output became non-finite.
     Diverged,
+    /// The controller's input became non-finite, or its update left an internal state
+    /// non-finite (see [`Outcome::fault`]); the sample is not recorded.
+    Faulted,
+    /// The recorder asked to stop ([`Recorder::keep_going`]), e.g. on Ctrl-C.
+    Interrupted,
 }
 
 /// The end of a flight: status, the time of the last recorded sample, how many samples were
@@ -177,8 +184,11 @@ pub struct Outcome {
     pub t_end: f64,
     pub samples: u64,
     pub violation: Option<Violation>,
-    /// Time at which the violating state was reached (for `Diverged`).
+    /// Time at which the violating state was reached (for `Diverged`), or of the refused
+    /// update (for `Faulted`).
     pub t_violation: f64,
+    /// What the controller's guard found (for `Faulted`).
+    pub fault: Option<Fault>,
 }
 
 /// One recorded sample of a flight.
@@ -199,7 +209,17 @@ pub struct Sample<'a> {
 /// Receives every sample of a flight, in order.
 pub trait Recorder {
     fn record(&mut self, sample: &Sample<'_>);
+    /// Asked every [`STOP_CHECK_PERIODS`] control periods: `false` ends the flight with status
+    /// `Interrupted` (the samples so far are kept). The default never stops.
+    #[inline]
+    fn keep_going(&self) -> bool {
+        true
+    }
 }
+
+/// How often (in control periods) a flight asks its recorder whether to go on: about 0.5 ms
+/// of computation for the proposed controller.
+pub const STOP_CHECK_PERIODS: u64 = 1024;
 
 /// A recorder that keeps nothing (for timing and for loops that only need the outcome).
 pub struct Discard;
@@ -214,18 +234,27 @@ impl<A: Recorder, B: Recorder> Recorder for (A, B) {
         self.0.record(sample);
         self.1.record(sample);
     }
+    #[inline]
+    fn keep_going(&self) -> bool {
+        self.0.keep_going() && self.1.keep_going()
+    }
 }
 
 /// Fly `flight` with `controller` (reset first), sending every sample to `recorder`.
 ///
-/// The controller must have been built for the flight's control rate (its integrators and
-/// filter advance by their own period at every update); otherwise nothing is flown and the
-/// error names `rate_hz`.
+/// The flight is validated first ([`Flight::validate`]), and the controller must have been
+/// built for the flight's control rate (its integrators and filter advance by their own period
+/// at every update); otherwise nothing is flown and the error names the field.
+///
+/// Every update is guarded (`controller::guard`): a non-finite controller input, or an update
+/// that leaves a non-finite internal state, ends the flight with status `Faulted` and the
+/// samples up to then.
 pub fn fly<C: Controller, R: Recorder>(
     flight: &Flight,
     controller: &mut C,
     recorder: &mut R,
 ) -> Result<Outcome, CoreError> {
+    let flight = &flight.validate()?;
     let h = flight.period();
     if controller.period() != h {
         return Err(CoreError::OutOfRange {
@@ -250,6 +279,12 @@ fn fly_checked<C: Controller, R: Recorder>(
     loop {
         let t = k as f64 * h;
         let r = flight.trajectory.sample(t);
+        if k.is_multiple_of(STOP_CHECK_PERIODS) && !recorder.keep_going() {
+            return stopped(Status::Interrupted, k, h, t, None);
+        }
+        if let Err(fault) = check_inputs(t, &s, &r) {
+            return stopped(Status::Faulted, k, h, t, Some(fault));
+        }
         let u = controller.update(t, &s, &r);
         if u.iter().any(|x| !x.is_finite()) {
             return diverged(
@@ -261,6 +296,15 @@ fn fly_checked<C: Controller, R: Recorder>(
                     value: f64::NAN,
                     bound: f64::NAN,
                 },
+            );
+        }
+        if let Some(state) = controller.nonfinite_state() {
+            return stopped(
+                Status::Faulted,
+                k,
+                h,
+                t,
+                Some(Fault::NonFiniteState { state }),
             );
         }
         let noise = if k < n {
@@ -298,6 +342,7 @@ fn fly_checked<C: Controller, R: Recorder>(
                 samples: k + 1,
                 violation: None,
                 t_violation: f64::NAN,
+                fault: None,
             };
         }
         let (force, torque) = flight.disturbances.at(t, &noise);
@@ -324,6 +369,19 @@ fn diverged(samples: u64, h: f64, t_last: f64, v: Violation) -> Outcome {
         } else {
             samples as f64 * h
         },
+        fault: None,
+    }
+}
+
+/// A flight stopped before the update at sample `k` (time `t`): `k` samples were recorded.
+fn stopped(status: Status, k: u64, h: f64, t: f64, fault: Option<Fault>) -> Outcome {
+    Outcome {
+        status,
+        t_end: if k == 0 { 0.0 } else { (k - 1) as f64 * h },
+        samples: k,
+        violation: None,
+        t_violation: t,
+        fault,
     }
 }
 
@@ -415,6 +473,149 @@ mod tests {
         let err = fly(&flight, &mut c, &mut rec).unwrap_err();
         assert_eq!(err.field(), "rate_hz");
         assert_eq!(rec.samples, 0);
+    }
+
+    #[test]
+    fn fly_validates_its_flight() {
+        let flight = Flight {
+            substeps: 0,
+            ..paper_4_1()
+        };
+        let mut c = AnyController::new(
+            ControllerKind::PdIntSmc,
+            &flight.params,
+            &Gains::default(),
+            1000.0,
+        )
+        .unwrap();
+        let mut rec = Errors {
+            max_after: 0.0,
+            samples: 0,
+        };
+        assert_eq!(
+            fly(&flight, &mut c, &mut rec).unwrap_err().field(),
+            "substeps"
+        );
+        assert_eq!(rec.samples, 0);
+    }
+
+    fn rbfnn(flight: &Flight) -> AnyController {
+        AnyController::new(
+            ControllerKind::RbfnnIntSmc,
+            &flight.params,
+            &Gains::default(),
+            flight.rate_hz,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_non_finite_reference_ends_the_flight_as_faulted() {
+        // A valid trajectory whose acceleration overflows: omega^2 a = -inf.
+        let mut harmonic = crate::trajectory::Harmonic::paper_4_1();
+        harmonic.omega = 1e200;
+        let flight = Flight {
+            trajectory: AnyTrajectory::Harmonic(harmonic),
+            ..paper_4_1()
+        };
+        let mut rec = Errors {
+            max_after: 0.0,
+            samples: 0,
+        };
+        let out = fly(&flight, &mut rbfnn(&flight), &mut rec).unwrap();
+        assert_eq!(
+            (out.status, out.samples, rec.samples),
+            (Status::Faulted, 0, 0)
+        );
+        let fault = out.fault.unwrap();
+        assert_eq!(fault.to_string(), "reference[6] (xdd_r) is -inf");
+    }
+
+    /// A controller whose network weights turn NaN at update `at` (a stand-in for a numerical
+    /// bug the guard must catch).
+    #[derive(Clone)]
+    struct Poisoned {
+        inner: AnyController,
+        updates: u64,
+        at: u64,
+    }
+    impl Controller for Poisoned {
+        fn reset(&mut self) {
+            self.inner.reset();
+            self.updates = 0;
+        }
+        fn update(&mut self, t: f64, s: &State, r: &crate::trajectory::RefSample) -> [f64; 4] {
+            let u = self.inner.update(t, s, r);
+            self.updates += 1;
+            if self.updates == self.at {
+                if let AnyController::Rbfnn(h) = &mut self.inner {
+                    h.position.net.weights[(0, 0)] = f64::NAN;
+                }
+            }
+            u
+        }
+        fn diagnostics(&self) -> &Diagnostics {
+            self.inner.diagnostics()
+        }
+        fn period(&self) -> f64 {
+            self.inner.period()
+        }
+        fn nonfinite_state(&self) -> Option<&'static str> {
+            self.inner.nonfinite_state()
+        }
+    }
+
+    #[test]
+    fn a_non_finite_internal_state_ends_the_flight_with_its_data() {
+        let flight = paper_4_1();
+        let mut c = Poisoned {
+            inner: rbfnn(&flight),
+            updates: 0,
+            at: 6,
+        };
+        let mut rec = Errors {
+            max_after: 0.0,
+            samples: 0,
+        };
+        let out = fly(&flight, &mut c, &mut rec).unwrap();
+        // Updates 1..5 were recorded; the sixth left NaN weights behind and was not.
+        assert_eq!(
+            (out.status, out.samples, rec.samples),
+            (Status::Faulted, 5, 5)
+        );
+        assert_eq!(out.t_end, 4e-3);
+        assert_eq!(
+            out.fault,
+            Some(Fault::NonFiniteState {
+                state: "network weights"
+            })
+        );
+    }
+
+    struct StopAfter(u64);
+    impl Recorder for StopAfter {
+        fn record(&mut self, _: &Sample<'_>) {
+            self.0 = self.0.saturating_sub(1);
+        }
+        fn keep_going(&self) -> bool {
+            self.0 > 0
+        }
+    }
+
+    #[test]
+    fn a_recorder_can_stop_the_flight() {
+        let flight = paper_4_1();
+        let mut rec = (
+            Errors {
+                max_after: 0.0,
+                samples: 0,
+            },
+            StopAfter(3000),
+        );
+        let out = fly(&flight, &mut rbfnn(&flight), &mut rec).unwrap();
+        // Asked at k = 0, 1024, 2048, 3072: the first "no" comes at 3072.
+        assert_eq!(out.status, Status::Interrupted);
+        assert_eq!((out.samples, rec.0.samples), (3072, 3072));
     }
 
     #[test]

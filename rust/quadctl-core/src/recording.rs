@@ -47,6 +47,36 @@ impl TrajectoryRecorder {
         }
     }
 
+    /// As [`new`](Self::new), but a reservation the allocator refuses is an error instead of
+    /// an abort: nothing stays allocated and the error names the bytes asked for.
+    pub fn try_new(steps: u64, every: u64) -> Result<Self, ReserveError> {
+        let every = every.max(1);
+        let too_big = ReserveError { bytes: u64::MAX };
+        let n = usize::try_from(steps / every + 1).map_err(|_| too_big)?;
+        let bytes = n.checked_mul(Self::BYTES_PER_SAMPLE).ok_or(too_big)?;
+        let failed = |_| ReserveError {
+            bytes: bytes as u64,
+        };
+        let mut r = Self {
+            every,
+            ..Self::default()
+        };
+        // `bytes` did not overflow, so neither does any `width * n` below.
+        r.t.try_reserve_exact(n).map_err(failed)?;
+        r.state.try_reserve_exact(12 * n).map_err(failed)?;
+        r.reference.try_reserve_exact(12 * n).map_err(failed)?;
+        r.control.try_reserve_exact(4 * n).map_err(failed)?;
+        r.f_hat.try_reserve_exact(3 * n).map_err(failed)?;
+        r.w_norm.try_reserve_exact(n).map_err(failed)?;
+        r.attitude_command
+            .try_reserve_exact(2 * n)
+            .map_err(failed)?;
+        r.eta_r_dd.try_reserve_exact(3 * n).map_err(failed)?;
+        r.flags.try_reserve_exact(n).map_err(failed)?;
+        r.noise.try_reserve_exact(6 * n).map_err(failed)?;
+        Ok(r)
+    }
+
     /// Number of recorded samples.
     pub fn len(&self) -> usize {
         self.t.len()
@@ -59,6 +89,29 @@ impl TrajectoryRecorder {
     /// Bytes kept per recorded sample.
     pub const BYTES_PER_SAMPLE: usize = 8 * (1 + 12 + 12 + 4 + 3 + 1 + 2 + 3 + 6) + 1;
 }
+
+/// The memory of a recorder could not be reserved: `bytes` were asked for (`u64::MAX`: more
+/// than the address space).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReserveError {
+    pub bytes: u64,
+}
+
+impl core::fmt::Display for ReserveError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.bytes == u64::MAX {
+            write!(f, "the recorded arrays would not fit in the address space")
+        } else {
+            write!(
+                f,
+                "could not reserve {:.2} GB for the recorded arrays",
+                self.bytes as f64 / 1e9
+            )
+        }
+    }
+}
+
+impl std::error::Error for ReserveError {}
 
 impl Recorder for TrajectoryRecorder {
     fn record(&mut self, s: &Sample<'_>) {
@@ -76,5 +129,48 @@ impl Recorder for TrajectoryRecorder {
         self.eta_r_dd.extend_from_slice(d.eta_r_dd.as_slice());
         self.flags.push(d.flags);
         self.noise.extend_from_slice(&s.noise);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn try_new_reserves_what_new_reserves() {
+        let (a, b) = (
+            TrajectoryRecorder::new(1000, 3),
+            TrajectoryRecorder::try_new(1000, 3).unwrap(),
+        );
+        let caps = |r: &TrajectoryRecorder| {
+            [
+                r.t.capacity(),
+                r.state.capacity(),
+                r.reference.capacity(),
+                r.control.capacity(),
+                r.f_hat.capacity(),
+                r.w_norm.capacity(),
+                r.attitude_command.capacity(),
+                r.eta_r_dd.capacity(),
+                r.flags.capacity(),
+                r.noise.capacity(),
+            ]
+        };
+        assert_eq!(caps(&a), caps(&b));
+        assert_eq!(b.t.capacity(), 334);
+    }
+
+    #[test]
+    fn an_impossible_reservation_is_an_error() {
+        // 1e8 periods is the most a flight may have, but 2^62 samples would not fit anywhere.
+        let e = TrajectoryRecorder::try_new(1 << 62, 1).unwrap_err();
+        assert!(e.bytes >= 1 << 62 || e.bytes == u64::MAX, "{e:?}");
+        assert!(!e.to_string().is_empty());
+        // 2^50 samples: the arithmetic fits, the allocator refuses (8 PB for `t` alone is more
+        // than a 47-bit address space), and the refusal comes back as a value.
+        let n = (1u64 << 50) + 1;
+        let e = TrajectoryRecorder::try_new(1 << 50, 1).unwrap_err();
+        assert_eq!(e.bytes, n * TrajectoryRecorder::BYTES_PER_SAMPLE as u64);
+        assert!(e.to_string().starts_with("could not reserve"));
     }
 }
