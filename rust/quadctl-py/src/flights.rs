@@ -1,6 +1,9 @@
 //! Whole flights from Python, one or many: configuration in, numpy arrays and metrics out,
 //! the GIL released while the core flies. Many flights run on a rayon pool; each flight is
-//! independent, so results are bit-identical whatever the number of threads.
+//! independent, so results are bit-identical whatever the number of threads. Ctrl-C stops the
+//! work within about 0.1 s and raises `KeyboardInterrupt` (`crate::interrupt`).
+
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
@@ -14,6 +17,7 @@ use rayon::prelude::*;
 
 use crate::convert;
 use crate::errors::{core_error, guarded, internal_error, parameter_error};
+use crate::interrupt::{run_interruptible, StopOnAbort};
 
 const STATE_NAMES: [&str; 13] = [
     "x", "y", "z", "phi", "theta", "psi", "xd", "yd", "zd", "phid", "thetad", "psid", "control",
@@ -51,6 +55,54 @@ pub fn describe(out: &Outcome) -> String {
             v.bound
         ),
         (Status::Diverged, None) => "diverged".to_string(),
+        (Status::Faulted, _) => match out.fault {
+            Some(f @ quadctl_core::controller::Fault::NonFiniteState { .. }) => format!(
+                "the controller's update at t = {at} s was refused: {f} (the sample is not recorded)"
+            ),
+            Some(f) => format!(
+                "the controller's input became non-finite at t = {at} s: {f} (the sample is not recorded)"
+            ),
+            None => format!("the controller faulted at t = {at} s"),
+        },
+        (Status::Interrupted, _) => format!("interrupted at t = {at} s"),
+    }
+}
+
+/// Why a flight gave no output.
+pub enum Failure {
+    /// The core refused the configuration (status `"invalid"`).
+    Invalid(String),
+    /// The recorded arrays could not be reserved.
+    Memory(String),
+    /// The work was interrupted before this flight ran.
+    Interrupted,
+    /// A bug inside the core: a caught panic (status `"error"`).
+    Internal(String),
+}
+
+impl Failure {
+    fn status(&self) -> &'static str {
+        match self {
+            Failure::Invalid(_) => "invalid",
+            Failure::Interrupted => "interrupted",
+            Failure::Memory(_) | Failure::Internal(_) => "error",
+        }
+    }
+
+    fn message(&self) -> String {
+        match self {
+            Failure::Invalid(m) | Failure::Memory(m) | Failure::Internal(m) => m.clone(),
+            Failure::Interrupted => "interrupted".into(),
+        }
+    }
+
+    /// The exception `quadctl.simulate` raises for it.
+    fn into_err(self) -> PyErr {
+        match self {
+            Failure::Invalid(m) | Failure::Memory(m) => parameter_error(m),
+            Failure::Interrupted => internal_error("interrupted without a signal"),
+            Failure::Internal(m) => internal_error(m),
+        }
     }
 }
 
@@ -86,8 +138,18 @@ impl Job {
         })
     }
 
-    /// Fly it, keeping every `every`-th sample (`None`: metrics only).
-    fn run(&self, every: Option<u64>, cfg: MetricsConfig) -> Result<FlightOutput, String> {
+    /// Fly it, keeping every `every`-th sample (`None`: metrics only); the flight stops early
+    /// once `abort` is set.
+    fn run(
+        &self,
+        every: Option<u64>,
+        cfg: MetricsConfig,
+        abort: &AtomicBool,
+    ) -> Result<FlightOutput, Failure> {
+        if abort.load(Ordering::Relaxed) {
+            return Err(Failure::Interrupted);
+        }
+        let invalid = |e: quadctl_core::CoreError| Failure::Invalid(e.to_string());
         guarded("simulate", || {
             let mut c = AnyController::new(
                 self.kind,
@@ -95,19 +157,22 @@ impl Job {
                 &self.gains,
                 self.flight.rate_hz,
             )
-            .map_err(|e| e.to_string())?;
+            .map_err(invalid)?;
             let mut metrics = MetricsRecorder::new(&self.flight, cfg);
+            let stop = StopOnAbort(abort);
             let (outcome, recording) = match every {
                 Some(k) => {
-                    let mut rec = (TrajectoryRecorder::new(self.flight.steps(), k), metrics);
-                    let out = fly(&self.flight, &mut c, &mut rec).map_err(|e| e.to_string())?;
-                    metrics = rec.1;
+                    let samples = TrajectoryRecorder::try_new(self.flight.steps(), k)
+                        .map_err(|e| Failure::Memory(memory_message(&e.to_string())))?;
+                    let mut rec = (samples, (metrics, stop));
+                    let out = fly(&self.flight, &mut c, &mut rec).map_err(invalid)?;
+                    metrics = rec.1 .0;
                     (out, Some(rec.0))
                 }
                 None => {
-                    let mut rec = (Discard, metrics);
-                    let out = fly(&self.flight, &mut c, &mut rec).map_err(|e| e.to_string())?;
-                    metrics = rec.1;
+                    let mut rec = (Discard, (metrics, stop));
+                    let out = fly(&self.flight, &mut c, &mut rec).map_err(invalid)?;
+                    metrics = rec.1 .0;
                     (out, None)
                 }
             };
@@ -116,8 +181,13 @@ impl Job {
                 metrics: metrics.finish(),
                 recording,
             })
-        })?
+        })
+        .map_err(Failure::Internal)?
     }
+}
+
+fn memory_message(what: &str) -> String {
+    format!("{what} of this flight; record=k (every k-th sample) or record=\"metrics\" keeps less")
 }
 
 fn array2<'py>(py: Python<'py>, v: Vec<f64>, cols: usize) -> PyResult<Bound<'py, PyAny>> {
@@ -190,18 +260,13 @@ fn metrics_dict<'py>(
 fn output_dict<'py>(
     py: Python<'py>,
     job: &Job,
-    result: Result<FlightOutput, String>,
+    result: Result<FlightOutput, Failure>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
     let out = match result {
         Ok(out) => out,
-        Err(message) => {
-            d.set_item("status", "error")?;
-            d.set_item("t_end", f64::NAN)?;
-            d.set_item("message", message)?;
-            return Ok(d);
-        }
+        Err(failure) => return failure_dict(py, &failure),
     };
+    let d = PyDict::new(py);
     if let Some(rec) = out.recording {
         d.set_item("t", PyArray1::from_vec(py, rec.t))?;
         d.set_item("state", array2(py, rec.state, 12)?)?;
@@ -217,12 +282,23 @@ fn output_dict<'py>(
     let status = match out.outcome.status {
         Status::Completed => "completed",
         Status::Diverged => "diverged",
+        Status::Faulted => "faulted",
+        Status::Interrupted => "interrupted",
     };
     d.set_item("status", status)?;
     d.set_item("t_end", out.outcome.t_end)?;
     d.set_item("samples", out.outcome.samples)?;
     d.set_item("message", describe(&out.outcome))?;
     d.set_item("metrics", metrics_dict(py, &out.metrics, &job.flight)?)?;
+    Ok(d)
+}
+
+/// The row of a flight that gave no output: its status and why.
+fn failure_dict<'py>(py: Python<'py>, failure: &Failure) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("status", failure.status())?;
+    d.set_item("t_end", f64::NAN)?;
+    d.set_item("message", failure.message())?;
     Ok(d)
 }
 
@@ -269,15 +345,17 @@ pub fn simulate<'py>(
     let job = Job::parse(flight, gains, controller)?;
     let every = every(record_every)?;
     let cfg = metrics_config(metrics)?;
-    let result = py.detach(|| job.run(every, cfg));
-    if let Err(message) = &result {
-        return Err(internal_error(message.clone()));
+    let abort = AtomicBool::new(false);
+    let output = run_interruptible(py, &abort, || job.run(every, cfg, &abort))?;
+    match output {
+        Ok(out) => output_dict(py, &job, Ok(out)),
+        Err(failure) => Err(failure.into_err()),
     }
-    output_dict(py, &job, result)
 }
 
 /// Fly many `(flight, gains, controller)` jobs on `workers` threads with the GIL released.
-/// A flight that fails inside the core is reported in its own row (`status = "error"`).
+/// A job whose configuration the core refuses gets a row with `status = "invalid"` and the
+/// reason; a flight that fails inside the core a row with `status = "error"`.
 #[pyfunction]
 #[pyo3(signature = (jobs, record_every=None, workers=1, metrics=None))]
 pub fn simulate_batch<'py>(
@@ -313,24 +391,32 @@ pub fn simulate_batch<'py>(
             .cast_into::<PyDict>()
             .map_err(|_| parameter_error(format!("jobs[{i}].gains must be a dict")))?;
         let controller: String = tuple.get_item(2)?.extract()?;
-        let job = Job::parse(&flight, &gains, &controller)
-            .map_err(|e| parameter_error(format!("jobs[{i}]: {}", e.value(py))))?;
-        parsed.push(job);
+        parsed.push(Job::parse(&flight, &gains, &controller).map_err(|e| e.value(py).to_string()));
     }
-    let results: Vec<Result<FlightOutput, String>> = py
-        .detach(|| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(workers)
-                .build()
-                .map_err(|e| e.to_string())?;
-            Ok::<_, String>(
-                pool.install(|| parsed.par_iter().map(|job| job.run(every, cfg)).collect()),
-            )
-        })
-        .map_err(internal_error)?;
+    let abort = AtomicBool::new(false);
+    let results: Vec<Result<FlightOutput, Failure>> = run_interruptible(py, &abort, || {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(workers)
+            .build()
+            .map_err(|e| e.to_string())?;
+        Ok::<_, String>(pool.install(|| {
+            parsed
+                .par_iter()
+                .map(|job| match job {
+                    Ok(job) => job.run(every, cfg, &abort),
+                    Err(message) => Err(Failure::Invalid(message.clone())),
+                })
+                .collect()
+        }))
+    })?
+    .map_err(internal_error)?;
     let out = PyList::empty(py);
     for (job, result) in parsed.iter().zip(results) {
-        out.append(output_dict(py, job, result)?)?;
+        out.append(match (result, job) {
+            (Err(failure), _) => failure_dict(py, &failure)?,
+            (Ok(output), Ok(job)) => output_dict(py, job, Ok(output))?,
+            (Ok(_), Err(message)) => failure_dict(py, &Failure::Invalid(message.clone()))?,
+        })?;
     }
     Ok(out)
 }

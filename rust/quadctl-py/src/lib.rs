@@ -7,11 +7,13 @@
 mod convert;
 mod errors;
 mod flights;
+mod interrupt;
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use quadctl_core::controller::{AnyController, Controller, ControllerKind};
+use quadctl_core::controller::guard::Input;
+use quadctl_core::controller::{AnyController, Controller, ControllerKind, Fault};
 use quadctl_core::dynamics::{self, External};
 use quadctl_core::{mixer, noise, RefSample, State, Trajectory};
 
@@ -120,10 +122,18 @@ fn noise_block<'py>(
     if periods > 100_000_000 {
         return Err(parameter_error("periods must be at most 1e8"));
     }
-    let v: Vec<f64> = py.detach(|| {
-        (0..periods as u64)
-            .flat_map(|k| (0..6).map(move |c| noise::standard_normal(seed, k, c)))
-            .collect()
+    let mut v: Vec<f64> = Vec::new();
+    v.try_reserve_exact(6 * periods).map_err(|_| {
+        parameter_error(format!(
+            "noise_block: could not reserve {:.2} GB for {periods} periods",
+            (48 * periods) as f64 / 1e9
+        ))
+    })?;
+    py.detach(|| {
+        v.extend(
+            (0..periods as u64)
+                .flat_map(|k| (0..6).map(move |c| noise::standard_normal(seed, k, c))),
+        )
     });
     PyArray1::from_vec(py, v).reshape([periods, 6])
 }
@@ -138,7 +148,14 @@ fn sample_trajectory<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let tr = convert::trajectory(trajectory)?;
     let times = t.as_array();
-    let mut out = Vec::with_capacity(12 * times.len());
+    let mut out = Vec::new();
+    out.try_reserve_exact(12 * times.len()).map_err(|_| {
+        parameter_error(format!(
+            "sample_trajectory: could not reserve {:.2} GB for {} samples",
+            (96 * times.len()) as f64 / 1e9,
+            times.len()
+        ))
+    })?;
     for &ti in times.iter() {
         out.extend_from_slice(&tr.sample(ti).to_array());
     }
@@ -184,19 +201,49 @@ impl PyController {
         })
     }
 
-    /// One control period: `state` (12) and `reference` (12:
-    /// `[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]`) to `[T, tau1, tau2, tau3]`.
+    /// One control period, checked: `state` (12) and `setpoint` (12:
+    /// `[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]`) to `[T, tau1, tau2, tau3]`. A
+    /// non-finite input, or an update that would give a non-finite output or internal state,
+    /// raises `ParameterError` and leaves the controller unchanged. `reference=` is the old
+    /// name of `setpoint=` (deprecated).
+    #[pyo3(signature = (t, state, setpoint=None, *, reference=None))]
     fn update<'py>(
         &mut self,
         py: Python<'py>,
         t: f64,
         state: &Bound<'py, PyAny>,
-        reference: &Bound<'py, PyAny>,
+        setpoint: Option<&Bound<'py, PyAny>>,
+        reference: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let setpoint = match (setpoint, reference) {
+            (Some(sp), None) => sp,
+            (None, Some(r)) => {
+                let category = py.get_type::<pyo3::exceptions::PyDeprecationWarning>();
+                PyErr::warn(
+                    py,
+                    &category,
+                    c"Controller.update(reference=...) is deprecated; the argument is now called setpoint",
+                    1,
+                )?;
+                r
+            }
+            (Some(_), Some(_)) => return Err(pyo3::exceptions::PyTypeError::new_err(
+                "Controller.update() got both setpoint and reference (the old name of setpoint)",
+            )),
+            (None, None) => {
+                return Err(pyo3::exceptions::PyTypeError::new_err(
+                    "Controller.update() missing required argument: 'setpoint'",
+                ))
+            }
+        };
         let s = State::from_column_slice(&fixed::<12>(state, "state")?);
-        let r = RefSample::from_array(&fixed::<12>(reference, "reference")?);
+        let r = RefSample::from_array(&fixed::<12>(setpoint, "setpoint")?);
         let inner = &mut self.inner;
-        let u = guarded("Controller.update", || inner.update(t, &s, &r)).map_err(internal_error)?;
+        let u = guarded("Controller.update", || inner.try_update(t, &s, &r))
+            .map_err(internal_error)?
+            .map_err(|fault| {
+                parameter_error(format!("Controller.update: {}", fault_message(&fault)))
+            })?;
         Ok(PyArray1::from_slice(py, &u))
     }
 
@@ -229,6 +276,43 @@ impl PyController {
     #[getter]
     fn rate_hz(&self) -> f64 {
         self.rate_hz
+    }
+}
+
+/// A refused update in the words of the Python API (the reference sample is the `setpoint`).
+fn fault_message(fault: &Fault) -> String {
+    match *fault {
+        Fault::NonFiniteInput {
+            input: Input::Reference,
+            index,
+            value,
+        } => format!(
+            "setpoint[{index}] ({}) is {}; the controller is unchanged",
+            fault.component(),
+            py_float(value)
+        ),
+        Fault::NonFiniteInput {
+            input: Input::State,
+            index,
+            value,
+        } => format!(
+            "state[{index}] ({}) is {}; the controller is unchanged",
+            fault.component(),
+            py_float(value)
+        ),
+        Fault::NonFiniteInput { value, .. } => {
+            format!("t is {}; the controller is unchanged", py_float(value))
+        }
+        _ => format!("{fault}; the controller is unchanged"),
+    }
+}
+
+/// `nan`, `inf`, `-inf` as Python prints them.
+fn py_float(v: f64) -> String {
+    if v.is_nan() {
+        "nan".into()
+    } else {
+        format!("{v}")
     }
 }
 
