@@ -130,12 +130,39 @@ def test_memory_per_flight_is_planned():
         ({"params.m": ("uniform", 1)}, r"bad arguments for 'uniform'"),
         ({"disturbances.onset.w": 1.0}, r"unknown channel 'w'"),
         ({"params.m": "heavy"}, r"must be a number, a callable"),
-        ({"params.m": ("uniform", -2.0, -1.0)}, r"QuadParams\.m must be > 0"),
+        ({"params.m": ("uniform", 0.6, 0.9), "wings.span": 1.0}, r"unknown parameter 'wings.span'"),
+        ({"params.m": ("uniform", -2.0, -1.0), "gains.kp": 1.0}, r"Gains has no field 'kp'"),
     ],
 )
 def test_bad_sweeps_fail_before_anything_runs(vary, match):
     with pytest.raises(quadctl.ParameterError, match=match):
         batch.monte_carlo(BASE, 5, vary=vary)
+
+
+def test_an_invalid_draw_fails_its_row_and_the_sweep_goes_on():
+    """``normal(0.74, 0.5)`` gives a negative mass now and then: those runs are not flown, their
+    rows say why, and every other run equals the same run flown alone."""
+    vary = {"params.m": ("normal", 0.74, 0.5)}
+    r = batch.monte_carlo(BASE.replace(duration=4.0), 12, vary=vary, seed=4, workers=2, chunk_size=5)
+    m = r.table["params.m"]
+    bad = m <= 0
+    assert 0 < bad.sum() < 12, m
+    assert set(r.table["status"][bad]) == {"invalid"}
+    for i in np.flatnonzero(bad):
+        v = float(m[i])
+        assert r.table["message"][i] == f"params.m = {v!r}: QuadParams.m must be > 0, got {v!r}"
+        assert np.isnan(r.table["pos_rms_total"][i])
+        with pytest.raises(batch.InvalidDraw, match="QuadParams.m must be > 0"):
+            batch.run_scenario(BASE.replace(duration=4.0), int(i), vary, seed=4)
+    assert list(r.failed) == list(np.flatnonzero(bad | (r.table["status"] != "completed")))
+    good = int(np.flatnonzero(~bad)[0])
+    alone = quadctl.simulate(batch.run_scenario(BASE.replace(duration=4.0), good, vary, seed=4), record="metrics")
+    assert r.table["pos_rms_total"][good] == alone.metrics["pos_rms_total"]
+    # With recorded arrays, an invalid run has an empty SimResult with its status.
+    full = batch.monte_carlo(BASE.replace(duration=4.0), 12, vary=vary, seed=4, record=100)
+    first_bad = int(np.flatnonzero(bad)[0])
+    assert full.results[first_bad].status == "invalid" and len(full.results[first_bad].t) == 0
+    assert len(full.results[good].t) == 41
 
 
 def test_bad_batch_arguments():
@@ -205,3 +232,59 @@ def test_metrics_only_sweeps_fit_in_memory():
     per_flight = peak / 2000
     assert per_flight < 20_000, f"{per_flight:.0f} bytes per flight"
     assert 10_000 * per_flight < 1e9 / 5
+
+
+def test_a_sweep_folder_knows_what_it_holds(tmp_path):
+    """Resuming with other settings is refused, naming the setting; the same settings (and a
+    larger n) resume."""
+    import json
+
+    first = batch.monte_carlo(BASE, 4, vary=VARY, seed=1, chunk_size=3, out_dir=tmp_path)
+    manifest = json.loads((tmp_path / batch.MANIFEST).read_text())
+    assert manifest["seed"] == 1 and manifest["chunk_size"] == 3 and manifest["controller"] == "rbfnn-intsmc"
+    assert manifest["vary"] == {"disturbances.onset.x": ["uniform", 1.0, 5.0], "params.m": ["uniform", 0.6, 0.9]}
+    assert manifest["scenario_sha256"] == batch.scenario_hash(BASE) and manifest["record"] == "metrics"
+    assert manifest["quadctl_version"] == quadctl.__version__
+    refused = [
+        (dict(seed=2), r"seed differ: seed was 1, this call has 2"),
+        (dict(chunk_size=2), r"chunk_size was 3, this call has 2"),
+        (dict(controller="pd-intsmc"), r"controller was 'rbfnn-intsmc'"),
+        (dict(record=10), r"record was 'metrics', this call has 10"),
+        (dict(vary={"params.m": ("uniform", 0.6, 0.95)}), r"vary differ"),
+        (dict(scenario=BASE.replace(params={"m": 0.8})), r"the scenario differ: scenario_sha256 was"),
+    ]
+    for change, match in refused:
+        kwargs = dict(scenario=BASE, n=4, vary=VARY, seed=1, chunk_size=3, out_dir=tmp_path) | change
+        with pytest.raises(quadctl.ParameterError, match=match):
+            batch.monte_carlo(**kwargs)
+    # A renamed scenario is the same flight; a larger n extends the sweep, refilling the
+    # short last chunk.
+    again = batch.monte_carlo(BASE.replace(name="renamed"), 7, vary=VARY, seed=1, chunk_size=3, out_dir=tmp_path)
+    assert list(again.table["index"]) == list(range(7))
+    np.testing.assert_array_equal(again.table["pos_rms_total"][:4], first.table["pos_rms_total"])
+    alone = batch.monte_carlo(BASE, 7, vary=VARY, seed=1, chunk_size=3)
+    np.testing.assert_array_equal(again.table["pos_rms_total"], alone.table["pos_rms_total"])
+
+
+def test_a_folder_of_unknown_chunks_is_refused(tmp_path):
+    (tmp_path / "chunk_00000000.json").write_text("[]")
+    with pytest.raises(quadctl.ParameterError, match="no manifest.json"):
+        batch.monte_carlo(BASE, 2, out_dir=tmp_path)
+
+
+def test_csv_goes_through_the_csv_module(tmp_path):
+    import csv
+
+    b = batch.BatchResult(
+        table={
+            "index": np.array([0, 1]),
+            "message": np.array(['state x = 1e3, "far" away', "line\nbreak"], dtype=object),
+            "recovery_x": np.array([np.inf, np.nan]),
+            "pos_rms_total": np.array([0.1 + 0.2, 1e-300]),
+        }
+    )
+    rows = list(csv.reader(b.to_csv(tmp_path / "t.csv").open(newline="")))
+    assert rows[0] == ["index", "message", "recovery_x", "pos_rms_total"]
+    assert rows[1] == ["0", 'state x = 1e3, "far" away', "inf", repr(0.1 + 0.2)]
+    assert rows[2] == ["1", "line\nbreak", "nan", "1e-300"]
+    assert float(rows[1][3]) == 0.1 + 0.2

@@ -4,11 +4,19 @@ all cores with the GIL released.
 Results are bit-identical whatever the number of workers or the chunking: every flight is
 independent and every Monte Carlo run draws its parameters from a generator seeded by the base
 seed and the run's index alone, so any run can be re-flown on its own (:func:`run_scenario`).
+
+A run whose draw the scenario rejects (a negative mass) becomes a row with status
+``"invalid"`` and the reason; the sweep goes on. Ctrl-C stops a batch within about 0.1 s with
+``KeyboardInterrupt``; a sweep with ``out_dir`` keeps its finished chunks, and the folder's
+``manifest.json`` makes sure that only a call with the same settings resumes from them.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
+import csv
+import dataclasses
+import hashlib
 import json
 import math
 import os
@@ -22,6 +30,7 @@ import numpy as np
 from . import _core
 from ._bridge import flight_config, gains_config
 from .errors import ParameterError
+from .memory import STATE_BYTES_PER_SAMPLE, bytes_per_flight, check_recording, recorded_bytes
 from .result import SimResult
 from .scenario import CHANNELS, Scenario
 from .simulate import check_controller, record_every, result_from_core
@@ -33,20 +42,18 @@ __all__ = [
     "run_scenario",
     "metrics_row",
     "bytes_per_flight",
+    "scenario_hash",
+    "InvalidDraw",
+    "STATE_BYTES_PER_SAMPLE",
+    "MANIFEST",
 ]
 
-STATE_BYTES_PER_SAMPLE = 8 * (1 + 12 + 12 + 4 + 3 + 1 + 2 + 3 + 6) + 1
-"""Bytes a recorded sample takes in a :class:`SimResult` (t, state, reference, control and
-diagnostics): 353."""
+MANIFEST = "manifest.json"
+"""The file in a sweep's ``out_dir`` that says which settings its chunks were flown with."""
 
 
-def bytes_per_flight(scenario: Scenario, record: str | int = "full") -> int:
-    """Memory the arrays of one flight of ``scenario`` take with recording mode ``record``
-    (the metrics row adds about 1 kB in every mode)."""
-    every = record_every(record)
-    if every is None:
-        return 0
-    return (scenario.steps // every + 1) * STATE_BYTES_PER_SAMPLE
+class InvalidDraw(ParameterError):
+    """A drawn parameter value that the scenario rejects; in a sweep, that run's row fails."""
 
 
 _AXES = ("x", "y", "z")
@@ -110,18 +117,24 @@ class BatchResult:
         return np.stack(arrays)
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
+        """The table as CSV (the ``csv`` module's quoting; floats in full precision, ``inf``
+        for a recovery never reached, ``nan`` for not measured)."""
         path = Path(path)
         cols = list(self.table)
-        with path.open("w") as f:
-            f.write(",".join(cols) + "\n")
+        with path.open("w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(cols)
             for i in range(len(self)):
-                f.write(",".join(_csv(self.table[c][i]) for c in cols) + "\n")
+                writer.writerow([_csv_value(self.table[c][i]) for c in cols])
         return path
 
 
-def _csv(v: object) -> str:
-    s = str(v)
-    return '"' + s.replace('"', "'") + '"' if ("," in s or " " in s) else s
+def _csv_value(v: object) -> object:
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, np.integer):
+        return int(v)
+    return v
 
 
 def _table(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
@@ -203,6 +216,10 @@ def simulate(
     workers = _default_workers(workers)
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ParameterError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    steps = [s.steps for s in scenarios]
+    check_recording(
+        lambda k: sum(recorded_bytes(n, k) for n in steps), every, f"batch.simulate of {len(scenarios)} flights"
+    )
     bar = _progress_bar(len(scenarios), progress)
     rows, results = [], [] if every is not None else None
     try:
@@ -223,7 +240,7 @@ def simulate(
 
 
 def _result(scenario: Scenario, controller: str, raw: dict[str, Any]) -> SimResult:
-    if raw["status"] == "error":
+    if "metrics" not in raw:  # a flight that gave no output ("error", "invalid")
         raw = dict(raw, metrics={})
     return result_from_core(scenario, controller, raw)
 
@@ -264,14 +281,29 @@ def _draw(name: str, spec: Any, rng: np.random.Generator) -> float:
     raise ParameterError(f"vary[{name!r}]: unknown distribution {kind!r}; use uniform, normal, lognormal or choice")
 
 
+def _rebuilt(name: str, value: float, make: Callable[[], Scenario]) -> Scenario:
+    """``make()``, with the scenario's rejection of the drawn ``value`` as an :class:`InvalidDraw`."""
+    try:
+        return make()
+    except ParameterError as e:
+        raise InvalidDraw(f"{name} = {value!r}: {e}") from None
+
+
 def _apply(s: Scenario, name: str, value: float) -> Scenario:
     """``s`` with the parameter ``name`` (``params.m``, ``gains.kv``, ``disturbances.magnitude.x``,
-    ``disturbances.onset.phi``, ``noise.sd.z``, ``initial_state.z``...) set to ``value``."""
+    ``disturbances.onset.phi``, ``noise.sd.z``, ``initial_state.z``...) set to ``value``.
+
+    An unknown name raises :class:`ParameterError`; a value the scenario rejects
+    :class:`InvalidDraw` (a subclass)."""
     from .result import STATE_LABELS
 
     head, _, rest = name.partition(".")
     if head in ("params", "gains") and rest:
-        return s.replace(**{head: {rest: value}})
+        fields = {f.name for f in dataclasses.fields(getattr(s, head))}
+        if rest not in fields:
+            owner = type(getattr(s, head)).__name__
+            raise ParameterError(f"{owner} has no field {rest!r}; fields: {', '.join(sorted(fields))}")
+        return _rebuilt(name, value, lambda: s.replace(**{head: {rest: value}}))
     if head == "disturbances" and rest:
         what, _, channel = rest.partition(".")
         if what in ("magnitude", "onset"):
@@ -279,7 +311,9 @@ def _apply(s: Scenario, name: str, value: float) -> Scenario:
             idx = range(6) if not channel else [_channel(name, channel)]
             for c in idx:
                 values[c] = value
-            return s.replace(disturbances=replace(s.disturbances, **{what: tuple(values)}))
+            return _rebuilt(
+                name, value, lambda: s.replace(disturbances=replace(s.disturbances, **{what: tuple(values)}))
+            )
     if head == "noise" and rest.startswith("sd"):
         if s.noise is None:
             raise ParameterError(f"vary[{name!r}]: the scenario has no noise")
@@ -287,17 +321,17 @@ def _apply(s: Scenario, name: str, value: float) -> Scenario:
         sd = list(s.noise.sd)
         for c in range(6) if not channel else [_channel(name, channel)]:
             sd[c] = value
-        return s.replace(noise=replace(s.noise, sd=tuple(sd)))
+        return _rebuilt(name, value, lambda: s.replace(noise=replace(s.noise, sd=tuple(sd))))
     if head == "initial_state" and rest in STATE_LABELS:
         s0 = list(s.initial_state)
         s0[STATE_LABELS.index(rest)] = value
-        return s.replace(initial_state=tuple(s0))
+        return _rebuilt(name, value, lambda: s.replace(initial_state=tuple(s0)))
     if head == "duration" and not rest:
-        return s.replace(duration=value)
+        return _rebuilt(name, value, lambda: s.replace(duration=value))
     raise ParameterError(
         f"vary: unknown parameter {name!r}; use params.<field>, gains.<field>, "
         "disturbances.magnitude[.<channel>], disturbances.onset[.<channel>], noise.sd[.<channel>], "
-        "initial_state.<state>"
+        "initial_state.<state>, duration"
     )
 
 
@@ -330,10 +364,21 @@ def _scenario_of_run(scenario: Scenario, draws: Mapping[str, float], seed: int, 
     return s
 
 
+def _check_vary(scenario: Scenario, vary: Mapping[str, Any], seed: int) -> None:
+    """Raise for what would fail every run (an unknown name, distribution or channel); a
+    rejected value fails only its run, so each name is tried alone on the base scenario."""
+    for name, value in _draws(vary, seed, 0).items():
+        try:
+            _apply(scenario, name, value)
+        except InvalidDraw:
+            pass
+
+
 def run_scenario(scenario: Scenario, index: int, vary: Mapping[str, Any] | None = None, seed: int = 0) -> Scenario:
     """The scenario of run ``index`` of ``monte_carlo(scenario, n, vary, seed)``: its parameters
     are drawn from ``numpy.random.default_rng([seed, index])`` in the sorted order of ``vary``'s
-    names, and, if the scenario has noise, its noise seed is ``derive_seed(seed, index)``."""
+    names, and, if the scenario has noise, its noise seed is ``derive_seed(seed, index)``. A
+    drawn value the scenario rejects raises :class:`InvalidDraw` (a ``ParameterError``)."""
     _check_run(index, seed)
     return _scenario_of_run(scenario, _draws(vary, seed, index), seed, index)
 
@@ -347,32 +392,47 @@ def _mc_chunk(
     every: int | None,
     workers: int,
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-    """Fly runs ``indices`` of a sweep; returns their table rows and raw outputs. A module-level
-    function so that executors in other processes (Dask) can run it."""
+    """Fly runs ``indices`` of a sweep; returns their table rows and raw outputs. A run whose
+    draw the scenario rejects is not flown: its row has status ``"invalid"`` and the reason. A
+    module-level function so that executors in other processes (Dask) can run it."""
     draws = [_draws(vary, seed, i) for i in indices]
-    scenarios = [_scenario_of_run(scenario, d, seed, i) for d, i in zip(draws, indices, strict=True)]
-    raws = _fly_chunk(scenarios, [controller] * len(scenarios), every, workers)
+    raws: list[dict[str, Any] | None] = []
+    flown: list[tuple[Scenario, int]] = []
+    for i, d in zip(indices, draws, strict=True):
+        try:
+            flown.append((_scenario_of_run(scenario, d, seed, i), len(raws)))
+            raws.append(None)
+        except InvalidDraw as e:
+            raws.append({"status": "invalid", "t_end": math.nan, "message": str(e)})
+    if flown:
+        outputs = _fly_chunk([s for s, _ in flown], [controller] * len(flown), every, workers)
+        for (_, slot), raw in zip(flown, outputs, strict=True):
+            raws[slot] = raw
     rows = []
-    for i, d, s, raw in zip(indices, draws, scenarios, raws, strict=True):
+    for i, d, raw in zip(indices, draws, raws, strict=True):
+        assert raw is not None
         row = _row(i, controller, raw)
         row.update(d)
-        if s.noise is not None:
-            row["noise_seed"] = float(s.noise.seed)
+        if scenario.noise is not None:
+            row["noise_seed"] = float(_core.derive_seed(int(seed), int(i)))
         rows.append(row)
-    return rows, raws
+    return rows, raws  # type: ignore[return-value]
 
 
 def _chunk_file(out_dir: Path, start: int) -> Path:
     return out_dir / f"chunk_{start:08d}.json"
 
 
+def _write_atomically(path: Path, text: str) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)  # atomic: the file is complete or absent
+
+
 def _save_chunk(out_dir: Path, start: int, rows: list[dict[str, Any]]) -> None:
     from .io import jsonable
 
-    path = _chunk_file(out_dir, start)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(jsonable(_encode_inf(rows))))
-    tmp.replace(path)  # atomic: a chunk file is complete or absent
+    _write_atomically(_chunk_file(out_dir, start), json.dumps(jsonable(_encode_inf(rows))))
 
 
 def _encode_inf(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -382,6 +442,69 @@ def _encode_inf(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def _load_chunk(path: Path) -> list[dict[str, Any]]:
     rows = json.loads(path.read_text())
     return [{k: (math.inf if v == "inf" else (math.nan if v is None else v)) for k, v in r.items()} for r in rows]
+
+
+def scenario_hash(scenario: Scenario) -> str:
+    """SHA-256 of what the core flies for ``scenario`` (its flight and gains configuration as
+    canonical JSON; the name and description do not count)."""
+    doc = {"flight": flight_config(scenario), "gains": gains_config(scenario.gains)}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def _describe_spec(spec: Any) -> Any:
+    """A distribution as JSON: tuples as lists; a callable by its qualified name (its code is
+    not compared)."""
+    if callable(spec):
+        return f"callable {getattr(spec, '__module__', '?')}.{getattr(spec, '__qualname__', repr(spec))}"
+    if isinstance(spec, (tuple, list)):
+        return [_describe_spec(x) for x in spec]
+    if isinstance(spec, (np.integer, np.floating)):
+        return spec.item()
+    return spec
+
+
+def _manifest(
+    scenario: Scenario, vary: Mapping[str, Any], seed: int, controller: str, chunk_size: int, record: str | int
+) -> dict[str, Any]:
+    doc = {
+        "quadctl_version": _core.__version__,
+        "scenario_sha256": scenario_hash(scenario),
+        "vary": {name: _describe_spec(vary[name]) for name in sorted(vary)},
+        "seed": int(seed),
+        "controller": controller,
+        "chunk_size": int(chunk_size),
+        "record": record if isinstance(record, str) else int(record),
+    }
+    return json.loads(json.dumps(doc))  # the form it has once read back
+
+
+_MANIFEST_KEYS = ("quadctl_version", "scenario_sha256", "vary", "seed", "controller", "chunk_size", "record")
+
+
+def _open_sweep_folder(out: Path, manifest: dict[str, Any]) -> None:
+    """Create ``out`` with its manifest, or check that the manifest there matches this call."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / MANIFEST
+    if not path.exists():
+        if any(out.glob("chunk_*.json")):
+            raise ParameterError(
+                f"{out} holds chunk files but no {MANIFEST}, so what they were flown with is unknown; "
+                "use an empty out_dir (or remove the chunk files)"
+            )
+        _write_atomically(path, json.dumps(manifest, indent=2) + "\n")
+        return
+    try:
+        found = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise ParameterError(f"{path} cannot be read ({e}); use another out_dir") from None
+    differ = [k for k in _MANIFEST_KEYS if found.get(k) != manifest[k]]
+    if differ:
+        detail = "; ".join(f"{k} was {found.get(k)!r}, this call has {manifest[k]!r}" for k in differ)
+        what = "the scenario" if differ == ["scenario_sha256"] else ", ".join(differ)
+        raise ParameterError(
+            f"{out} holds a sweep flown with other settings ({what} differ: {detail}); "
+            "resume with the same settings, or use another out_dir"
+        )
 
 
 def monte_carlo(
@@ -402,12 +525,19 @@ def monte_carlo(
     ``vary`` maps parameter names to distributions: ``{"params.m": ("uniform", 0.6, 0.9),
     "params.ixx": ("normal", 0.004, 4e-4), "disturbances.onset.x": ("uniform", 3, 7),
     "gains.kv": ("choice", [10, 15, 20])}`` (a callable ``f(rng)`` or a constant also work).
+    An unknown name or distribution raises before anything flies; a drawn value the scenario
+    rejects makes that run's row ``"invalid"`` (with the reason) and the sweep goes on.
     Flights run in chunks of ``chunk_size`` on ``workers`` threads, or, with ``executor`` (any
     ``concurrent.futures.Executor``, e.g. ``dask.distributed.Client(...).get_executor()``), one
     chunk per task on the executor's workers. With ``out_dir``, each finished chunk's rows are
     written there as they arrive (``chunk_<start>.json``) and chunks already on disk are not
-    flown again, so an interrupted sweep resumes. Metrics-only results (the default) can always
-    be resumed; recorded trajectories are kept only for chunks flown in this call.
+    flown again, so an interrupted sweep resumes; ``out_dir/manifest.json`` records the
+    settings (scenario content hash, ``vary``, ``seed``, ``controller``, ``chunk_size``,
+    ``record``, quadctl version) and a call with other settings is refused with a message
+    naming what differs (``n`` may change: a larger ``n`` extends the sweep). Metrics-only
+    results (the default) can always be resumed; recorded trajectories are kept only for chunks
+    flown in this call. Ctrl-C raises ``KeyboardInterrupt`` within about 0.1 s (the finished
+    chunks stay on disk).
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError(f"scenario must be a quadctl.Scenario, got {type(scenario).__name__}")
@@ -416,20 +546,30 @@ def monte_carlo(
     vary = dict(vary or {})
     controller = check_controller(controller)
     every = record_every(record)
-    run_scenario(scenario, 0, vary, seed)  # validates vary and seed before anything runs
+    _check_run(0, seed)
+    _check_vary(scenario, vary, seed)
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ParameterError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     workers = _default_workers(workers)
+    steps = scenario.steps
+    check_recording(lambda k: int(n) * recorded_bytes(steps, k), every, f"monte_carlo of {int(n)} flights")
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
+        _open_sweep_folder(out, _manifest(scenario, vary, seed, controller, chunk_size, record))
     starts = list(range(0, int(n), chunk_size))
+
+    def indices(start: int) -> list[int]:
+        return list(range(start, min(start + chunk_size, int(n))))
+
     chunk_rows: dict[int, list[dict[str, Any]]] = {}
     chunk_results: dict[int, list[SimResult]] = {}
     todo = []
     for start in starts:
-        if out is not None and _chunk_file(out, start).exists():
-            chunk_rows[start] = _load_chunk(_chunk_file(out, start))
+        path = _chunk_file(out, start) if out is not None else None
+        rows = _load_chunk(path) if path is not None and path.exists() else None
+        # The last chunk of a shorter sweep holds fewer runs: fly it again, complete.
+        if rows is not None and [int(r["index"]) for r in rows] == indices(start):
+            chunk_rows[start] = rows
         else:
             todo.append(start)
     bar = _progress_bar(int(n), progress)
@@ -441,16 +581,12 @@ def monte_carlo(
         if out is not None:
             _save_chunk(out, start, rows)
         if every is not None:
-            idx = range(start, start + len(rows))
             chunk_results[start] = [
-                _result(run_scenario(scenario, i, vary, seed), controller, raw)
-                for i, raw in zip(idx, raws, strict=True)
+                _result(_run_or_base(scenario, i, vary, seed), controller, raw)
+                for i, raw in zip(indices(start), raws, strict=True)
             ]
         if bar is not None:
             bar.update(len(rows))
-
-    def indices(start: int) -> list[int]:
-        return list(range(start, min(start + chunk_size, int(n))))
 
     try:
         if executor is None:
@@ -461,8 +597,13 @@ def monte_carlo(
                 executor.submit(_mc_chunk, scenario, vary, seed, indices(start), controller, every, 1): start
                 for start in todo
             }
-            for fut in concurrent.futures.as_completed(futures):
-                finished(futures[fut], *fut.result())
+            try:
+                for fut in concurrent.futures.as_completed(futures):
+                    finished(futures[fut], *fut.result())
+            except BaseException:
+                for fut in futures:
+                    fut.cancel()
+                raise
     finally:
         if bar is not None:
             bar.close()
@@ -471,3 +612,12 @@ def monte_carlo(
     if every is not None and len(chunk_results) == len(starts):
         results = [r for start in starts for r in chunk_results[start]]
     return BatchResult(table=_table(rows), results=results, parameters=sorted(vary))
+
+
+def _run_or_base(scenario: Scenario, index: int, vary: Mapping[str, Any], seed: int) -> Scenario:
+    """The scenario of a run, or the base scenario for a run whose draw was invalid (its
+    :class:`SimResult` then has no samples and status ``"invalid"``)."""
+    try:
+        return run_scenario(scenario, index, vary, seed)
+    except InvalidDraw:
+        return scenario

@@ -13,19 +13,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .errors import QuadctlError
-from .scenario import Scenario
+from .scenario_files import resolve_scenario
 from .simulate import BACKENDS, CONTROLLERS
 
-__all__ = ["main"]
+__all__ = ["main", "EXIT_INTERRUPTED"]
 
-
-def resolve_scenario(name_or_path: str) -> Scenario:
-    """A shipped scenario by name, or a user's TOML file by path."""
-    from .scenario_files import builtin_scenario, load_scenario
-
-    if name_or_path.endswith(".toml") or Path(name_or_path).is_file():
-        return load_scenario(name_or_path)
-    return builtin_scenario(name_or_path)
+EXIT_INTERRUPTED = 130
+"""Exit status after Ctrl-C (128 + SIGINT, as shells report it; ``quadctl sweep`` too)."""
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -119,6 +113,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except QuadctlError as e:
         print(f"quadctl: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"quadctl {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

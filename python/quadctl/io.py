@@ -11,7 +11,7 @@ import numpy as np
 
 from .result import SimResult
 
-__all__ = ["save_arrays", "save_metrics", "load_arrays", "jsonable"]
+__all__ = ["save_arrays", "save_metrics", "load_arrays", "jsonable", "recovery_json"]
 
 
 def save_arrays(result: SimResult, path: str | Path) -> Path:
@@ -44,9 +44,32 @@ def jsonable(value: Any) -> Any:
     return value
 
 
+def recovery_json(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The ``recovery`` metric for JSON, where NaN and None would both become ``null``: each
+    entry gets ``"outcome"``: ``"recovered"`` (``recovery_time`` in s), ``"never"`` (not back in
+    the band before the next onset or the end) or ``"not measured"`` (the flight ended before
+    the onset); ``recovery_time`` is ``null`` unless recovered."""
+    out = []
+    for entry in entries:
+        r = entry["recovery_time"]
+        if r is None:
+            outcome = "never"
+        elif math.isnan(r):
+            outcome = "not measured"
+        else:
+            outcome = "recovered"
+        out.append({**entry, "recovery_time": r if outcome == "recovered" else None, "outcome": outcome})
+    return out
+
+
 def save_metrics(result: SimResult, path: str | Path) -> Path:
-    """Scenario name, controller, backend, status and metrics as JSON."""
+    """Scenario name, controller, backend, status and metrics as JSON (NaN and infinities as
+    ``null``; the recovery entries say which of "never" and "not measured" a ``null`` is, see
+    :func:`recovery_json`)."""
     path = Path(path)
+    metrics = dict(result.metrics)
+    if "recovery" in metrics:
+        metrics["recovery"] = recovery_json(metrics["recovery"])
     doc = {
         "scenario": result.scenario.name,
         "controller": result.controller,
@@ -54,7 +77,7 @@ def save_metrics(result: SimResult, path: str | Path) -> Path:
         "status": result.status,
         "t_end": result.t_end,
         "message": result.message,
-        "metrics": result.metrics,
+        "metrics": metrics,
     }
     path.write_text(json.dumps(jsonable(doc), indent=2) + "\n")
     return path

@@ -28,7 +28,7 @@ from typing import Any, NoReturn
 
 from .errors import ParameterError, ScenarioError
 from .params import Gains, QuadParams
-from .scenario import CHANNELS, Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
+from .scenario import CHANNELS, Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints, control_periods
 
 try:
     import tomllib
@@ -40,6 +40,7 @@ __all__ = [
     "builtin_scenarios",
     "load_scenario",
     "parse_scenario",
+    "resolve_scenario",
     "scenario_to_toml",
 ]
 
@@ -312,7 +313,7 @@ def _read(data: dict[str, Any], source: str, default_name: str) -> Scenario:
     substeps = top.integer("substeps", 1)
     if not 1 <= substeps <= 1000:
         top.value_error("substeps", substeps, "must be in [1, 1000]")
-    steps = round(duration * rate_hz)
+    steps = control_periods(duration, rate_hz)
     if steps < 1:
         top.fail("duration * rate_hz", f"= {_fmt(duration * rate_hz)} must give at least one control period")
     if steps > Scenario.MAX_SAMPLES:
@@ -410,6 +411,14 @@ def builtin_scenarios() -> dict[str, str]:
         description = builtin_scenario(name).description.strip()
         out[name] = description.splitlines()[0] if description else ""
     return out
+
+
+def resolve_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
+    """A shipped scenario by name, or a user's TOML file by path (what the command line takes)."""
+    text = os.fspath(name_or_path)
+    if text.endswith(".toml") or os.path.isfile(text):
+        return load_scenario(text)
+    return builtin_scenario(text)
 
 
 # --------------------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ import numpy as np
 from . import _core
 from ._bridge import flight_config, gains_config
 from .errors import ParameterError
+from .memory import check_recording, recorded_bytes
 from .result import SimResult
 from .scenario import Scenario
 
@@ -53,6 +54,11 @@ def simulate(
     ``record="full"`` keeps every sample, an integer ``k`` every k-th one, ``"metrics"`` none
     (the arrays are then empty). Metrics are always computed over the full-rate flight: by the
     core while it flies (Rust), or by :func:`quadctl.metrics.compute_metrics` (reference).
+
+    A recording larger than the memory this process can still allocate is refused before the
+    flight with a :class:`ParameterError` naming the size (:mod:`quadctl.memory`); the
+    reference backend keeps every sample while it flies, whatever ``record`` says. Ctrl-C
+    stops a Rust flight within about 0.1 s (``KeyboardInterrupt``).
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError(f"scenario must be a quadctl.Scenario, got {type(scenario).__name__}")
@@ -60,16 +66,27 @@ def simulate(
     if backend not in BACKENDS:
         raise ParameterError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     every = record_every(record)
+    steps = scenario.steps
     if backend == "rust":
+        check_recording(lambda k: recorded_bytes(steps, k), every, f"simulate({scenario.name!r})")
         raw = _core.simulate(flight_config(scenario), gains_config(scenario.gains), controller, every)
         return result_from_core(scenario, controller, raw)
     from .metrics import compute_metrics, onsets_of
     from .reference import simulate as reference_simulate
 
-    raw = reference_simulate(scenario, controller)
-    raw["metrics"] = compute_metrics(
-        raw["t"], raw["state"], raw["reference"], raw["control"], scenario.params, onsets_of(scenario)
+    check_recording(
+        lambda k: recorded_bytes(steps, k),
+        1,
+        f"simulate({scenario.name!r}, backend='reference')",
+        hint="backend='rust' with record=k or record='metrics' (the reference keeps every sample)",
     )
+    raw = reference_simulate(scenario, controller)
+    # A flight stopped before its first sample (a faulted input at t = 0) has no metrics.
+    raw["metrics"] = {}
+    if len(raw["t"]):
+        raw["metrics"] = compute_metrics(
+            raw["t"], raw["state"], raw["reference"], raw["control"], scenario.params, onsets_of(scenario)
+        )
     if every != 1:
         raw = _decimate(raw, every)
     return _to_result(scenario, controller, backend, raw)

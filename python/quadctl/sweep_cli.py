@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import ParameterError
+from .scenario_files import resolve_scenario
 
 __all__ = ["parse_vary", "run_sweep", "SUMMARY_METRICS"]
 
@@ -45,8 +48,9 @@ def _summary(table: dict[str, np.ndarray], key: str) -> str:
 
 
 def run_sweep(args: argparse.Namespace) -> int:
+    """The ``quadctl sweep`` command; after Ctrl-C it prints one line and returns 130, the
+    finished chunks staying on disk for the same command to resume."""
     from . import batch, plot
-    from .cli import resolve_scenario
 
     scenario = resolve_scenario(args.scenario)
     vary = parse_vary(args.vary)
@@ -54,16 +58,26 @@ def run_sweep(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     for controller in args.controller or ["rbfnn-intsmc"]:
-        r = batch.monte_carlo(
-            scenario,
-            args.n,
-            vary=vary,
-            seed=args.seed,
-            workers=args.workers,
-            controller=controller,
-            out_dir=out / "chunks" / controller,
-            progress=True,
-        )
+        chunks = out / "chunks" / controller
+        try:
+            r = batch.monte_carlo(
+                scenario,
+                args.n,
+                vary=vary,
+                seed=args.seed,
+                workers=args.workers,
+                controller=controller,
+                out_dir=chunks,
+                progress=True,
+            )
+        except KeyboardInterrupt:
+            done = len(list(chunks.glob("chunk_*.json")))
+            print(
+                f"quadctl sweep: interrupted; {done} finished chunks are kept in {chunks}, "
+                "run the same command again to resume",
+                file=sys.stderr,
+            )
+            return 128 + signal.SIGINT  # what a shell reports after Ctrl-C
         r.to_csv(out / f"{scenario.name}_{controller}.csv")
         results[controller] = r
         failed = len(r.failed)

@@ -1,0 +1,128 @@
+"""Recordings that do not fit are refused up front, and an allocation the core cannot make is an
+error, never an abort of the interpreter."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+import quadctl
+from quadctl import batch, memory
+
+LIMIT = 3 * 2**30  # a 3 GiB address space: the interpreter and numpy fit, 7 GB of arrays do not
+
+
+def _run_limited(code: str) -> subprocess.CompletedProcess:
+    """``code`` in a fresh interpreter whose address space is limited to ``LIMIT``."""
+    prelude = f"import resource\nresource.setrlimit(resource.RLIMIT_AS, ({LIMIT}, {LIMIT}))\n"
+    return subprocess.run(
+        [sys.executable, "-c", prelude + textwrap.dedent(code)], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_a_flight_too_large_for_the_memory_limit_is_refused_cleanly():
+    """The issue's failure: 20,000 s at 1 kHz, recorded in full, is 7.06 GB of arrays; under a
+    3 GiB limit it used to abort the interpreter (exit 134)."""
+    out = _run_limited(
+        """
+        import sys, quadctl
+        try:
+            quadctl.simulate(quadctl.scenario("paper-4.1").replace(duration=20000.0))
+        except quadctl.ParameterError as e:
+            print(e)
+            sys.exit(3)
+        """
+    )
+    assert out.returncode == 3, out.stderr
+    message = out.stdout.strip()
+    assert "would record 7.06 GB of arrays" in message and "(RLIMIT_AS)" in message, message
+    # The suggestion fits in half of what is left: record=5 keeps 1.41 GB.
+    assert 'use record=5 (every 5th sample: 1.41 GB) or record="metrics"' in message, message
+
+
+def test_the_core_turns_a_failed_reservation_into_an_error():
+    """Past the Python check (the core called directly), the core's try_reserve fails and the
+    flight is refused with a ParameterError; the interpreter goes on."""
+    out = _run_limited(
+        """
+        import sys, quadctl
+        from quadctl._bridge import flight_config, gains_config
+        s = quadctl.scenario("paper-4.1").replace(duration=20000.0)
+        try:
+            quadctl._core.simulate(flight_config(s), gains_config(s.gains), "rbfnn-intsmc", 1)
+        except quadctl.ParameterError as e:
+            print(e)
+        r = quadctl.simulate(s.replace(duration=40.0))
+        print(r.status)
+        sys.exit(3)
+        """
+    )
+    assert out.returncode == 3, out.stderr
+    first, second = out.stdout.strip().splitlines()
+    assert first.startswith("could not reserve 7.06 GB for the recorded arrays of this flight"), first
+    assert "record=k" in first and second == "completed"
+
+
+def test_noise_blocks_that_do_not_fit_are_errors():
+    out = _run_limited(
+        """
+        import sys, quadctl
+        try:
+            quadctl._core.noise_block(1, 100_000_000)
+        except quadctl.ParameterError as e:
+            print(e)
+            sys.exit(3)
+        """
+    )
+    assert out.returncode == 3, out.stderr
+    assert "could not reserve 4.80 GB for 100000000 periods" in out.stdout
+
+
+def test_available_memory_is_the_smallest_limit(tmp_path, monkeypatch):
+    proc, cg = tmp_path / "proc", tmp_path / "cgroup"
+    (proc / "self").mkdir(parents=True)
+    (proc / "meminfo").write_text("MemTotal: 16000000 kB\nMemAvailable:    8000000 kB\n")
+    (proc / "self" / "status").write_text("Name: python\nVmSize:   1000000 kB\n")
+    assert memory.available_memory(proc, cg) == (8000000 * 1024, "MemAvailable")
+    # cgroup v2, limit on the parent: 4 GB - (1.5 GB used - 0.5 GB inactive file cache).
+    (proc / "self" / "cgroup").write_text("0::/user.slice/job\n")
+    (cg / "user.slice" / "job").mkdir(parents=True)
+    (cg / "user.slice" / "job" / "memory.max").write_text("max\n")
+    (cg / "user.slice" / "job" / "memory.current").write_text("1500000000\n")
+    (cg / "user.slice" / "memory.max").write_text("4000000000\n")
+    (cg / "user.slice" / "memory.current").write_text("1500000000\n")
+    (cg / "user.slice" / "memory.stat").write_text("anon 900000000\ninactive_file 500000000\n")
+    assert memory.available_memory(proc, cg) == (3_000_000_000, "cgroup limit")
+    # cgroup v1.
+    (proc / "self" / "cgroup").write_text("12:cpu,cpuacct:/x\n4:memory:/docker/abc\n")
+    v1 = cg / "memory" / "docker" / "abc"
+    v1.mkdir(parents=True)
+    (v1 / "memory.limit_in_bytes").write_text("2000000000\n")
+    (v1 / "memory.usage_in_bytes").write_text("1200000000\n")
+    (v1 / "memory.stat").write_text("total_inactive_file 200000000\n")
+    assert memory.available_memory(proc, cg) == (1_000_000_000, "cgroup limit")
+    # The address-space limit, less what the process already maps.
+    import resource
+
+    monkeypatch.setattr(resource, "getrlimit", lambda which: (1_500_000_000, resource.RLIM_INFINITY))
+    assert memory.available_memory(proc, cg) == (1_500_000_000 - 1024 * 1000000, "RLIMIT_AS")
+    # Nothing readable: nothing refused.
+    monkeypatch.setattr(resource, "getrlimit", lambda which: (resource.RLIM_INFINITY, resource.RLIM_INFINITY))
+    assert memory.available_memory(tmp_path / "none", tmp_path / "none") == (None, "")
+
+
+def test_batches_and_sweeps_are_checked_before_they_fly(monkeypatch):
+    monkeypatch.setattr(memory, "available_memory", lambda: (100_000_000, "MemAvailable"))
+    s = quadctl.scenario("paper-4.1")  # 14.1 MB a flight in full
+    assert batch.bytes_per_flight(s, "full") == 40_001 * 353
+    with pytest.raises(quadctl.ParameterError, match=r"batch.simulate of 8 flights would record 113 MB"):
+        batch.simulate([s] * 8, record="full")
+    with pytest.raises(quadctl.ParameterError, match=r"monte_carlo of 100 flights would record 1.41 GB.*record=50"):
+        batch.monte_carlo(s, 100, record="full")
+    with pytest.raises(quadctl.ParameterError, match=r"backend='rust' with record=k"):
+        quadctl.simulate(s.replace(duration=400.0), backend="reference")
+    # Metrics only records nothing: never refused.
+    assert len(batch.simulate([s] * 2, record="metrics")) == 2
