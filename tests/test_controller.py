@@ -15,8 +15,7 @@ def test_controller_reproduces_the_closed_loop(name):
     """Fed the states of a recorded flight, the controller gives that flight's controls."""
     flight = quadctl.simulate(SHORT, controller=name)
     c = quadctl.Controller(name, params=SHORT.params, gains=SHORT.gains, rate_hz=SHORT.rate_hz)
-    refs = quadctl.sample_reference(SHORT.trajectory, flight.t)
-    out = np.array([c.update(t, s, r) for t, s, r in zip(flight.t, flight.state, refs, strict=True)])
+    out = np.array([c.update(t, s, sp) for t, s, sp in zip(flight.t, flight.state, flight.setpoints, strict=True)])
     np.testing.assert_array_equal(out, flight.control)
     d = c.diagnostics()
     np.testing.assert_array_equal(d["eta_r"], flight.reference[-1, 3:6])
@@ -53,3 +52,82 @@ def test_sample_reference_matches_the_reference_implementation():
         ref = np.array([sample_trajectory(tr, ti) for ti in t])
         assert rust.shape == (301, 12)
         np.testing.assert_allclose(rust, ref, rtol=0, atol=1e-13)
+
+
+def _corrupted(k: int, t: float, state: np.ndarray, sp: np.ndarray):
+    """About 1 % of the periods (a fixed pseudo-random choice) get one NaN or infinite input;
+    returns the inputs and the component the error must name, or None for a good sample."""
+    h = (k * 0x9E3779B97F4A7C15 % 2**64) >> 40
+    if h % 100 != 7:
+        return t, state, sp, None
+    bad = (np.nan, np.inf, -np.inf)[h % 3]
+    state, sp = state.copy(), sp.copy()
+    i = int((h // 12) % 12)
+    where = (h // 3) % 3
+    if where == 0:
+        state[i] = bad
+        return t, state, sp, rf"state\[{i}\] \({quadctl.result.STATE_LABELS[i]}\) is {bad!r}"
+    if where == 1:
+        sp[i] = bad
+        return t, state, sp, rf"setpoint\[{i}\] \({quadctl.trajectories.SETPOINT_LABELS[i]}\) is {bad!r}"
+    return bad, state, sp, rf"t is {bad!r}"
+
+
+@pytest.mark.parametrize("name", quadctl.CONTROLLERS)
+def test_bad_samples_leave_no_trace(name):
+    """1 % non-finite samples in 10,000 updates: each raises a ValueError naming its component,
+    and on the good samples the outputs equal, bit for bit, those of a controller that never
+    saw the bad ones."""
+    flight = quadctl.simulate(SHORT.replace(duration=10.0), controller=name)
+    guarded, clean = quadctl.Controller(name), quadctl.Controller(name)
+    refused = 0
+    for k, (t, state, sp) in enumerate(zip(flight.t[:10_000], flight.state, flight.setpoints, strict=False)):
+        t_in, s_in, sp_in, named = _corrupted(k, t, state, sp)
+        if named is not None:
+            with pytest.raises(ValueError, match=named + "; the controller is unchanged"):
+                guarded.update(t_in, s_in, sp_in)
+            refused += 1
+            continue
+        u = guarded.update(t, state, sp)
+        assert np.array_equal(u, clean.update(t, state, sp)), k
+    assert 80 <= refused <= 120
+    assert guarded.diagnostics()["w_norm"] == clean.diagnostics()["w_norm"]
+
+
+def test_an_update_that_would_overflow_is_refused_and_undone():
+    c, twin = quadctl.Controller(), quadctl.Controller()
+    sp = quadctl.setpoint(SHORT, 0.0)
+    s = np.array(SHORT.initial_state)
+    for c_ in (c, twin):
+        c_.update(0.0, s, sp)
+    huge = s.copy()
+    huge[3], huge[9] = 1e308, -1e308
+    with pytest.raises(quadctl.ParameterError, match="would .* non-finite"):
+        c.update(1e-3, huge, sp)
+    np.testing.assert_array_equal(c.update(1e-3, s, sp), twin.update(1e-3, s, sp))
+
+
+def test_reference_is_the_deprecated_name_of_setpoint():
+    sp = quadctl.setpoint(SHORT, 0.0)
+    s = np.array(SHORT.initial_state)
+    new = quadctl.Controller().update(0.0, s, setpoint=sp)
+    with pytest.warns(DeprecationWarning, match="now called setpoint"):
+        old = quadctl.Controller().update(0.0, s, reference=sp)
+    np.testing.assert_array_equal(old, new)
+    with pytest.raises(TypeError, match="both setpoint and reference"):
+        quadctl.Controller().update(0.0, s, sp, reference=sp)
+    with pytest.raises(TypeError, match="missing required argument: 'setpoint'"):
+        quadctl.Controller().update(0.0, s)
+
+
+def test_setpoints_from_a_trajectory_a_scenario_and_a_result():
+    r = quadctl.simulate(SHORT, record=10)
+    t = r.t[7]
+    expected = quadctl.sample_reference(SHORT.trajectory, t)
+    for got in (quadctl.setpoint(SHORT, t), quadctl.setpoint(SHORT.trajectory, t), quadctl.setpoint(r, t)):
+        np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(r.setpoint(7), expected)
+    assert r.setpoints.shape == (len(r.t), 12)
+    np.testing.assert_array_equal(r.setpoints[7], expected)
+    # Not the same vector as a row of SimResult.reference: velocity sits where the attitude is.
+    np.testing.assert_array_equal(r.setpoint(7)[3:6], r.reference[7, 6:9])

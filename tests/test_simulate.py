@@ -105,3 +105,24 @@ def test_python_and_rust_defaults_are_the_same():
     assert quadctl._core.default_params() == params_config(quadctl.QuadParams())
     assert quadctl._core.default_gains() == gains_config(quadctl.Gains())
     assert quadctl._core.controller_names() == list(quadctl.CONTROLLERS)
+
+
+@pytest.mark.parametrize("backend", quadctl.BACKENDS)
+def test_both_backends_count_the_steps_alike(backend):
+    """``duration * rate_hz = 2.5`` rounds half away from zero, as the core does: 3 periods."""
+    s = SHORT.replace(duration=0.0025)
+    assert s.steps == 3
+    assert len(quadctl.simulate(s, backend=backend).t) == 4
+    from quadctl.scenario import control_periods
+
+    assert [control_periods(d, 1000.0) for d in (0.0005, 0.0015, 0.0025, 0.00249999)] == [1, 2, 3, 2]
+
+
+@pytest.mark.parametrize("backend", quadctl.BACKENDS)
+def test_a_non_finite_reference_ends_the_flight_as_faulted(backend):
+    """A valid trajectory whose acceleration overflows (omega^2 a = -inf): the controller's
+    input guard ends the flight before the first update."""
+    traj = quadctl.Harmonic(omega=1e200, x=quadctl.Axis(a=0.5), z=quadctl.Axis(offset=1.0))
+    r = quadctl.simulate(SHORT.replace(trajectory=traj), backend=backend)
+    assert (r.status, len(r.t), r.t_end) == ("faulted", 0, 0.0)
+    assert "non-finite at t = 0 s" in r.message and "reference[6]" in r.message

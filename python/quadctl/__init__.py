@@ -22,7 +22,7 @@ from .scenario_files import builtin_scenario as scenario
 from .scenario_files import builtin_scenarios as scenarios
 from .scenario_files import load_scenario
 from .simulate import BACKENDS, CONTROLLERS, simulate
-from .trajectories import sample_reference
+from .trajectories import sample_reference, setpoint
 
 __all__ = [
     "__version__",
@@ -50,5 +50,6 @@ __all__ = [
     "sample_reference",
     "scenario",
     "scenarios",
+    "setpoint",
     "simulate",
 ]

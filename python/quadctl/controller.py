@@ -19,12 +19,20 @@ __all__ = ["Controller"]
 class Controller:
     """``Controller(name, params=QuadParams(), gains=Gains(), rate_hz=1000)``.
 
-    ``update(t, state, reference) -> ndarray (4,)`` runs one control period of ``1 / rate_hz``
+    ``update(t, state, setpoint) -> ndarray (4,)`` runs one control period of ``1 / rate_hz``
     seconds: ``state`` is the 12-state ``[x, y, z, phi, theta, psi, xd, yd, zd, phid, thetad,
-    psid]``, ``reference`` the 12-vector ``[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]``,
-    the output ``[T, tau1, tau2, tau3]`` (N, N m). Call it exactly once per period: its
-    internal states (network weights, integrals, command filter) advance with every call.
-    ``reset()`` returns it to its initial state; ``diagnostics()`` reports the last update.
+    psid]``, ``setpoint`` the 12-vector ``[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]``
+    (build it with :func:`quadctl.setpoint`; it is *not* a row of ``SimResult.reference``), the
+    output ``[T, tau1, tau2, tau3]`` (N, N m). Call it exactly once per period: its internal
+    states (network weights, integrals, command filter) advance with every call.
+
+    Every update is checked: a NaN or infinite ``t``, state or setpoint component raises
+    :class:`~quadctl.ParameterError` (a ``ValueError``) naming it, e.g. ``"state[3] (phi) is
+    nan"``, and so does an update that would return a non-finite output or leave a non-finite
+    weight, integral or filter state; either way the controller is left exactly as it was, so
+    skipping a bad sample is safe. ``reference=`` is the deprecated old name of ``setpoint=``.
+    ``reset()`` returns it to its initial state; ``diagnostics()`` reports the last accepted
+    update.
     """
 
     __slots__ = ("name", "params", "gains", "rate_hz", "_core", "update", "reset", "diagnostics")
@@ -52,8 +60,8 @@ class Controller:
         self.reset = self._core.reset
         self.diagnostics = self._core.diagnostics
 
-    def __call__(self, t: float, state: Any, reference: Any) -> np.ndarray:
-        return self.update(t, state, reference)
+    def __call__(self, t: float, state: Any, setpoint: Any) -> np.ndarray:
+        return self.update(t, state, setpoint)
 
     def __repr__(self) -> str:
         return f"Controller({self.name!r}, rate_hz={self.rate_hz:g})"

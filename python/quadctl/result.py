@@ -33,9 +33,16 @@ class SimResult:
     ``diagnostics``: ``f_hat (n, 3)`` the network's estimate of ``f`` (eq. 17), ``w_norm (n,)``
     the Frobenius norm of the weights, ``attitude_command (n, 2)`` the unfiltered ``phi_r,
     theta_r`` of eq. (25), ``eta_r_dd (n, 3)``, ``flags (n,)`` the clamp bits (``FLAG_*``).
-    ``status`` is ``"completed"`` or ``"diverged"``; ``t_end`` the time of the last recorded
-    sample; ``message`` says why a flight stopped early. ``metrics`` are computed over the full-rate
-    flight (see docs/metrics.md).
+    ``status`` is ``"completed"``; ``"diverged"`` (the state left the flight envelope, or the
+    control became non-finite); ``"faulted"`` (the controller's input became non-finite, or its
+    update would have left a non-finite internal state); in a batch also ``"invalid"`` (the
+    configuration or a drawn value was rejected; nothing flew) or ``"error"`` (a failure inside
+    the core). ``t_end`` is the time of the last recorded sample; ``message`` says why a flight
+    stopped early. ``metrics`` are computed over the full-rate flight (see docs/metrics.md).
+
+    ``reference`` has the state's layout; what :meth:`quadctl.Controller.update` takes is a
+    *setpoint* ``[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]``: :meth:`setpoint` gives the
+    one of row ``k``, :attr:`setpoints` those of every row.
     """
 
     scenario: Scenario
@@ -54,6 +61,20 @@ class SimResult:
     @property
     def completed(self) -> bool:
         return self.status == "completed"
+
+    def setpoint(self, k: int) -> np.ndarray:
+        """The controller setpoint ``(12,)`` of row ``k``: the scenario's trajectory sampled at
+        ``t[k]``, bit for bit what the flight's controller was given."""
+        from .trajectories import sample_reference
+
+        return sample_reference(self.scenario.trajectory, float(self.t[k]))
+
+    @property
+    def setpoints(self) -> np.ndarray:
+        """The controller setpoints ``(n, 12)`` of every row (see :meth:`setpoint`)."""
+        from .trajectories import sample_reference
+
+        return sample_reference(self.scenario.trajectory, self.t).reshape(len(self.t), 12)
 
     @property
     def error(self) -> np.ndarray:

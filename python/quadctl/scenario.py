@@ -10,6 +10,7 @@ The paper's examples ship as TOML files (see ``docs/scenarios.md``) and are load
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Union
 
@@ -25,10 +26,22 @@ __all__ = [
     "Noise",
     "Scenario",
     "CHANNELS",
+    "control_periods",
 ]
 
 CHANNELS = ("x", "y", "z", "phi", "theta", "psi")
 """The six disturbance/noise channels: forces on x, y, z (N), torques on phi, theta, psi (N m)."""
+
+
+def control_periods(duration: float, rate_hz: float) -> int:
+    """``N = round(duration * rate_hz)``, halves rounded away from zero as the core's
+    ``libm::round`` does (``duration = 0.0025`` at 1 kHz: 3 periods, 4 samples); Python's own
+    ``round`` would round 2.5 to 2. Products beyond 2^62 give 2^62."""
+    x = duration * rate_hz
+    if not x < 2.0**62:
+        return 2**62
+    whole = math.floor(x)
+    return int(whole) + (1 if x - whole >= 0.5 else 0)
 
 
 def _vector(owner: str, name: str, value: object, n: int) -> tuple[float, ...]:
@@ -212,7 +225,7 @@ class Scenario:
     @property
     def steps(self) -> int:
         """Number of control periods ``N = round(duration * rate_hz)``; a flight records ``N + 1`` samples."""
-        return int(round(self.duration * self.rate_hz))
+        return control_periods(self.duration, self.rate_hz)
 
     @property
     def period(self) -> float:

@@ -1,4 +1,12 @@
-"""Reference trajectories evaluated by the core: what a controller is asked to track."""
+"""Reference trajectories evaluated by the core: what a controller is asked to track.
+
+Two different 12-vectors must not be confused: a controller's *setpoint*, the input of
+:meth:`quadctl.Controller.update`, is ``[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]``
+(position, velocity, acceleration, yaw and its two derivatives), while
+``SimResult.reference`` has the state's layout ``[xi_r, eta_r, xi_r_d, eta_r_d]``. Build
+setpoints with :func:`setpoint` (from a trajectory, a scenario or a result) or
+:meth:`quadctl.SimResult.setpoint`; never pass a ``SimResult.reference`` row to ``update``.
+"""
 
 from __future__ import annotations
 
@@ -7,15 +15,18 @@ import numpy as np
 from . import _core
 from ._bridge import trajectory_config
 from .errors import ParameterError
-from .scenario import Harmonic, Waypoints
+from .scenario import Harmonic, Scenario, Waypoints
 
-__all__ = ["sample_reference"]
+__all__ = ["sample_reference", "setpoint", "SETPOINT_LABELS"]
+
+SETPOINT_LABELS = ("x_r", "y_r", "z_r", "xd_r", "yd_r", "zd_r", "xdd_r", "ydd_r", "zdd_r", "psi_r", "psid_r", "psidd_r")
+"""The components of a setpoint, in order (the names the controller's errors use)."""
 
 
 def sample_reference(trajectory: Harmonic | Waypoints, t: float | np.ndarray) -> np.ndarray:
-    """The reference at time(s) ``t``: rows ``[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]``
-    (the ``reference`` argument of :meth:`quadctl.Controller.update`). A scalar ``t`` gives ``(12,)``,
-    an array of ``n`` times ``(n, 12)``."""
+    """The setpoint of ``trajectory`` at time(s) ``t``: rows ``[xi_r, xi_r_d, xi_r_dd, psi_r,
+    psi_r_d, psi_r_dd]`` (the ``setpoint`` argument of :meth:`quadctl.Controller.update`). A scalar
+    ``t`` gives ``(12,)``, an array of ``n`` times ``(n, 12)``."""
     if not isinstance(trajectory, (Harmonic, Waypoints)):
         raise ParameterError(f"trajectory must be a Harmonic or a Waypoints, got {type(trajectory).__name__}")
     times = np.asarray(t, dtype=np.float64)
@@ -23,3 +34,21 @@ def sample_reference(trajectory: Harmonic | Waypoints, t: float | np.ndarray) ->
         raise ParameterError(f"t must be a number or a 1-D array, got shape {times.shape}")
     out = _core.sample_trajectory(trajectory_config(trajectory), np.ascontiguousarray(np.atleast_1d(times)))
     return out[0] if times.ndim == 0 else out
+
+
+def setpoint(source: object, t: float | np.ndarray) -> np.ndarray:
+    """The controller setpoint at time(s) ``t`` of ``source``: a trajectory (``Harmonic``,
+    ``Waypoints``), a :class:`~quadctl.Scenario` (its trajectory) or a
+    :class:`~quadctl.SimResult` (its scenario's trajectory; for row ``k`` of a result use
+    ``result.setpoint(k)``). Shapes as for :func:`sample_reference`."""
+    from .result import SimResult
+
+    if isinstance(source, SimResult):
+        source = source.scenario
+    if isinstance(source, Scenario):
+        source = source.trajectory
+    if not isinstance(source, (Harmonic, Waypoints)):
+        raise ParameterError(
+            f"setpoint needs a Harmonic, a Waypoints, a Scenario or a SimResult, got {type(source).__name__}"
+        )
+    return sample_reference(source, t)

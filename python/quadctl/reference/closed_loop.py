@@ -6,6 +6,7 @@ docs/algorithm.md sections 5 (time grid), 6 (loop), 7 (disturbances and noise) a
     for k in 0 .. N:
         t = k * h
         r = trajectory(t)
+        if not finite(t, s, r): status = faulted at t; stop (the sample is not recorded)
         u = controller.update(t, s, r)      # uses and advances the controller's states
         record(t, s, reference_used, u, diagnostics)
         if k == N: break
@@ -65,6 +66,12 @@ def envelope_violation(state: np.ndarray) -> str:
     return ""
 
 
+def _first_nonfinite(values: np.ndarray) -> int | None:
+    """Index of the first NaN or infinite entry, or None."""
+    bad = np.flatnonzero(~np.isfinite(values))
+    return int(bad[0]) if len(bad) else None
+
+
 def disturbance_steps(scenario: Scenario, t: float) -> list[float]:
     """The six step disturbances at ``t``: ``magnitude[c]`` if ``t >= onset[c]``, else 0 (algorithm.md 7)."""
     dist = scenario.disturbances
@@ -92,7 +99,8 @@ def simulate(scenario: Scenario, controller_name: str) -> dict:
     ``w_norm (n,)``, ``attitude_command (n, 2)`` (unfiltered ``phi_c, theta_c``), ``eta_r_dd (n, 3)``,
     ``flags (n,)`` uint8, ``noise (n, 6)`` (N, N m, scaled by ``sd``: the noise applied over the
     period that follows each sample; zero in the last row of a completed flight and when there is
-    no noise), ``status`` (``"completed"`` or ``"diverged"``), ``t_end`` (time of the last recorded
+    no noise), ``status`` (``"completed"``, ``"diverged"``, or ``"faulted"`` when the reference
+    became non-finite), ``t_end`` (time of the last recorded
     sample) and ``message`` (empty when completed).
     """
     controller = make_controller(controller_name, scenario.params, scenario.gains, scenario.rate_hz)
@@ -128,6 +136,11 @@ def simulate(scenario: Scenario, controller_name: str) -> dict:
     for k in range(n_periods + 1):
         t = k * h
         r = reference_at(t)
+        bad = _first_nonfinite(r)
+        if bad is not None:
+            status = "faulted"
+            message = f"the controller's input became non-finite at t = {t:.6g} s: reference[{bad}] is {r[bad]!r}"
+            break
         u = controller.update(t, s, r)
         if not np.all(np.isfinite(u)):
             status = "diverged"
