@@ -1,5 +1,6 @@
-//! Criterion benchmarks of the core: one `update` of each controller, one RK4 plant step, one
-//! closed-loop control period and a whole 40 s flight of the paper's Example 4.1.
+//! Criterion benchmarks of the core: one `update` (and one checked `try_update`) of each
+//! controller, one RK4 plant step, one closed-loop control period and a whole 40 s flight of
+//! the paper's Example 4.1.
 //!
 //! `cargo bench` takes about 45 s of measurement on two cores, after the build. The
 //! micro-benchmarks cycle through 64 consecutive mid-flight samples (from t = 12 s of Example
@@ -110,6 +111,24 @@ fn bench_updates(c: &mut Criterion) {
                     let x = &samples[i % SAMPLES];
                     i += 1;
                     black_box(ctrl.update(black_box(x.t), black_box(&x.s), black_box(&x.r)))
+                },
+                BatchSize::SmallInput,
+            )
+        });
+    }
+    group.finish();
+    // The same with the guard: input checks, a copy of the controller, output and state checks.
+    let mut group = c.benchmark_group("try_update");
+    for kind in ControllerKind::ALL {
+        let (snapshot, samples) = mid_flight(kind, &flight);
+        let mut i = 0;
+        group.bench_function(kind.name(), |b| {
+            b.iter_batched_ref(
+                || snapshot.ctrl.clone(),
+                |ctrl| {
+                    let x = &samples[i % SAMPLES];
+                    i += 1;
+                    black_box(ctrl.try_update(black_box(x.t), black_box(&x.s), black_box(&x.r)))
                 },
                 BatchSize::SmallInput,
             )

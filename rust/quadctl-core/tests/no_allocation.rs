@@ -1,5 +1,6 @@
 //! The control step and the closed loop never touch the heap: a counting global allocator
-//! sees zero allocations during 10,000 controller updates and during a whole flight.
+//! sees zero allocations during 10,000 controller updates (checked or not, refused or not)
+//! and during a whole flight.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -102,6 +103,24 @@ fn control_updates_and_flights_do_not_allocate() {
         });
         assert!(sum.is_finite());
         assert_eq!(n, 0, "{} heap allocations in 10,000 updates", n);
+        let mut refused = 0;
+        let n = allocations_during(|| {
+            for k in 0..10_000 {
+                let t = k as f64 * 1e-3;
+                state[0] = if k % 100 == 7 {
+                    f64::NAN
+                } else {
+                    0.4 * (t * 0.3).sin()
+                };
+                state[3] = if k % 100 == 9 { 1e308 } else { 0.0 };
+                match c.try_update(t, &state, &traj.sample(t)) {
+                    Ok(u) => sum += u[0],
+                    Err(_) => refused += 1,
+                }
+            }
+        });
+        assert!(sum.is_finite() && refused >= 100);
+        assert_eq!(n, 0, "{} heap allocations in 10,000 checked updates", n);
     }
 
     let waypoints =
