@@ -22,7 +22,7 @@ from .scenario_files import builtin_scenario as scenario
 from .scenario_files import builtin_scenarios as scenarios
 from .scenario_files import load_scenario
 from .simulate import BACKENDS, CONTROLLERS, simulate
-from .trajectories import sample_reference
+from .trajectories import sample_reference, setpoint
 from .vehicles import Actuators, Vehicle, vehicle, vehicles
 
 __all__ = [
@@ -55,6 +55,7 @@ __all__ = [
     "sample_reference",
     "scenario",
     "scenarios",
+    "setpoint",
     "simulate",
     "vehicle",
     "vehicles",
