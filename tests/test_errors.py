@@ -128,11 +128,26 @@ def test_a_panic_in_the_core_arrives_as_an_exception():
     assert quadctl.simulate(S.replace(duration=0.1, disturbances=quadctl.Disturbances())).completed
 
 
+SLOW = {"filter_wn": 80.0}
+"""The paper's gains with the command filter slowed to pass the rate check at 100 Hz."""
+
+
+def test_gains_unstable_at_the_rate_are_refused_naming_gain_limit_and_rate():
+    s = S.replace(duration=1.0, rate_hz=100.0, substeps=4)
+    with pytest.raises(quadctl.ParameterError, match=r"gains.filter_wn is too large for rate_hz = 100: .* = 1\.0000 must be below 0\.8284"):
+        quadctl.simulate(s)
+    with pytest.raises(quadctl.ParameterError, match=r"gains.k_w is too large for rate_hz = 40: gain \* h = 2\.5"):
+        quadctl.Controller("pd-intsmc", rate_hz=40.0, gains=quadctl.Gains(filter_wn=10.0))
+    with pytest.raises(quadctl.ParameterError, match=r"gains.se3_kr is too large for rate_hz = 10"):
+        quadctl.Controller("se3", rate_hz=10.0)
+
+
 @pytest.mark.parametrize("backend", quadctl.BACKENDS)
 def test_a_diverging_flight_ends_with_status_and_data(backend):
-    """Too slow a control rate for the attitude gains (k_w h = 1): the flight leaves the
-    envelope after 0.13 s and stops there, with finite data up to then."""
-    s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4)
+    """Too slow a control rate for the attitude gains (k_w h = 1, stable on its own, but not
+    with the plant and the filter at 80 rad/s): the flight leaves the envelope after 0.18 s and
+    stops there, with finite data up to then."""
+    s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4, gains=SLOW)
     r = quadctl.simulate(s, backend=backend)
     assert r.status == "diverged" and not r.completed
     assert 0 < r.t_end < 5.0 and r.t[-1] == r.t_end
@@ -142,8 +157,8 @@ def test_a_diverging_flight_ends_with_status_and_data(backend):
 
 
 def test_diverged_flights_agree_between_backends():
-    s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4)
+    s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4, gains=SLOW)
     a = quadctl.simulate(s)
     b = quadctl.simulate(s, backend="reference")
-    assert a.t_end == b.t_end == pytest.approx(0.13) and len(a.t) == len(b.t) == 14
+    assert a.t_end == b.t_end == pytest.approx(0.18) and len(a.t) == len(b.t) == 19
     assert np.abs(a.state - b.state).max() < 1e-8

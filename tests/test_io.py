@@ -46,9 +46,9 @@ def test_non_finite_values_round_trip(tmp_path):
 
 def test_json_distinguishes_never_recovered_from_not_measured(tmp_path):
     s = quadctl.scenario("paper-4.1")
-    # 100 Hz is too slow for the attitude gains: the flight diverges at 0.13 s, before every
+    # 100 Hz is too slow for the attitude gains: the flight diverges at 0.18 s, before every
     # disturbance onset, so no recovery is measured.
-    diverged = quadctl.simulate(s.replace(rate_hz=100.0, substeps=4), record="metrics")
+    diverged = quadctl.simulate(s.replace(rate_hz=100.0, substeps=4, gains={"filter_wn": 80.0}), record="metrics")
     assert diverged.status == "diverged"
     assert all(math.isnan(x["recovery_time"]) for x in diverged.metrics["recovery"])
     doc = json.loads(save_metrics(diverged, tmp_path / "d.json").read_text())

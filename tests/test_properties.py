@@ -288,7 +288,13 @@ def scenario_changes(draw, odd: bool):
 
 
 def _fly_and_check(s: quadctl.Scenario, controller: str, record) -> None:
-    r = quadctl.simulate(s, controller=controller, record=record)
+    try:
+        r = quadctl.simulate(s, controller=controller, record=record)
+    except ParameterError as e:
+        # Gains unstable at the drawn rate are refused before anything flies.
+        assert "is too large for rate_hz" in str(e), str(e)
+        hypothesis.event("refused: gains too fast for the rate")
+        return
     hypothesis.event(r.status)
     assert r.status in ("completed", "diverged", "faulted"), r.message
     assert len(r.t) <= s.steps + 1 and np.isfinite(r.state).all() and np.isfinite(r.control).all()

@@ -81,11 +81,14 @@ def test_controller_takes_the_vehicle():
     assert c.params == quadctl.vehicle("crazyflie").params
     assert c.rate_hz == 500.0
     assert quadctl.Controller("pd-intsmc").rate_hz == 1000.0
-    own = Vehicle("mine", QuadParams(m=1.2), Actuators(omega_max=900.0))
+    own = Vehicle("mine", QuadParams(m=1.2), Actuators(omega_max=1400.0))
     c = quadctl.Controller("pd-intsmc", vehicle=own, params=QuadParams(m=1.3), rate_hz=250)
     assert (c.params.m, c.rate_hz, c.vehicle.name) == (1.3, 250.0, "mine")
     with pytest.raises(quadctl.ParameterError, match="vehicle must be one of"):
         quadctl.Controller("pd-intsmc", vehicle="blimp")
+    weak = Vehicle("weak", QuadParams(m=1.2), Actuators(omega_max=900.0))
+    with pytest.raises(quadctl.ParameterError, match=r"actuators.omega_max must be high enough for the rotors to lift"):
+        quadctl.Controller("pd-intsmc", vehicle=weak)
 
 
 def test_scenario_replace_vehicle_sets_params_and_actuators():

@@ -37,10 +37,12 @@ class Controller:
     update.
 
     ``vehicle`` (a :class:`~quadctl.Vehicle` or a preset name, default ``"paper"``) supplies the
-    mass, inertia and rotor data (its actuator limits ride along as ``controller.vehicle``);
-    ``params=`` overrides them. ``rate_hz`` defaults to 500 Hz for a vehicle with rotors (the
-    Crazyflie's attitude-loop rate) and 1000 Hz for the paper's ideal plant; ``gains`` to the
-    paper's.
+    mass, inertia and rotor data; ``params=`` overrides them. ``rate_hz`` defaults to 500 Hz for
+    a vehicle with rotors (the Crazyflie's attitude-loop rate) and 1000 Hz for the paper's ideal
+    plant; ``gains`` to the gain rule's for the vehicle (:meth:`quadctl.Vehicle.gains`; the
+    paper's gains on the paper's vehicle). On a vehicle with rotors the controller allocates its
+    command to them: ``update`` returns a ``[T, tau]`` the rotors can make and
+    ``diagnostics()["rotor_commands"]`` holds the rotor speed commands (rad/s).
     """
 
     __slots__ = ("name", "vehicle", "params", "gains", "rate_hz", "_core", "update", "reset", "diagnostics")
@@ -56,17 +58,22 @@ class Controller:
         self.name = check_controller(name)
         self.vehicle = preset("paper" if vehicle is None else vehicle)
         self.params = self.vehicle.params if params is None else params
-        self.gains = Gains() if gains is None else gains
         if not isinstance(self.params, QuadParams):
             raise ParameterError(f"params must be a QuadParams, got {type(self.params).__name__}")
-        if not isinstance(self.gains, Gains):
-            raise ParameterError(f"gains must be a Gains, got {type(self.gains).__name__}")
         if rate_hz is None:
             rate_hz = 1000.0 if self.vehicle.actuators is None else 500.0
         if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)):
             raise ParameterError(f"rate_hz must be a number > 0, got {rate_hz!r}")
         self.rate_hz = float(rate_hz)
-        self._core = _core.Controller(self.name, params_config(self.params), gains_config(self.gains), self.rate_hz)
+        if gains is None:
+            gains = Vehicle(self.vehicle.name, self.params, self.vehicle.actuators).gains(self.name, self.rate_hz)
+        self.gains = gains
+        if not isinstance(self.gains, Gains):
+            raise ParameterError(f"gains must be a Gains, got {type(self.gains).__name__}")
+        actuators = None if self.vehicle.actuators is None else self.vehicle.actuators.as_dict()
+        self._core = _core.Controller(
+            self.name, params_config(self.params), gains_config(self.gains), self.rate_hz, actuators
+        )
         # Bound methods of the core object: no Python frame between the caller and Rust.
         self.update = self._core.update
         self.reset = self._core.reset

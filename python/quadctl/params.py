@@ -77,6 +77,11 @@ class Gains:
     Geometric SE(3) controller ``se3`` (docs/controllers.md; defaults of RotorPy's SE3Control):
       position ``se3_kp_xy, se3_kp_z`` (1/s^2) and ``se3_kd_xy, se3_kd_z`` (1/s); attitude, per
       unit inertia, ``se3_kr`` (1/s^2) and ``se3_kw`` (1/s).
+    Real-vehicle features of the paper's structure, each off at its default (docs/controllers.md):
+      ``tilt_max`` (rad; > 0: the thrust vector in that cone instead of eq. 25), ``adapt_sigma``
+      and ``adapt_emod`` (sigma- and e-modification of eq. 21), ``w_max`` (projection of the
+      weights to ``||W|| <= w_max``; 0: none), ``network_inputs`` (``"errors"``: origin-free),
+      ``accel_ff`` (share of the reference acceleration fed forward into eq. 20).
     """
 
     lam: float = 3.0
@@ -106,12 +111,31 @@ class Gains:
     se3_kd_z: float = 9.0
     se3_kr: float = 544.0
     se3_kw: float = 46.64
+    tilt_max: float = 0.0
+    adapt_sigma: float = 0.0
+    adapt_emod: float = 0.0
+    w_max: float = 0.0
+    network_inputs: str = "paper"
+    accel_ff: float = 0.0
+
+    _OFF_AT_ZERO = ("tilt_max", "adapt_sigma", "adapt_emod", "w_max", "accel_ff")
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            if f.name == "centers":
+            if f.name in ("centers", "network_inputs") or f.name in self._OFF_AT_ZERO:
                 continue
             object.__setattr__(self, f.name, check_positive("Gains", f.name, getattr(self, f.name)))
+        for name in self._OFF_AT_ZERO:
+            value = check_finite("Gains", name, getattr(self, name))
+            if value < 0:
+                raise ParameterError(f"Gains.{name} must be >= 0 (0: off, the paper's law), got {value!r}")
+            object.__setattr__(self, name, value)
+        if not self.tilt_max < 1.5:
+            raise ParameterError(f"Gains.tilt_max must be in [0, 1.5) rad (0: the paper's eq. 25), got {self.tilt_max!r}")
+        if self.accel_ff > 1.0:
+            raise ParameterError(f"Gains.accel_ff must be in [0, 1] (0: the paper's eq. 20), got {self.accel_ff!r}")
+        if self.network_inputs not in ("paper", "errors"):
+            raise ParameterError(f"Gains.network_inputs must be 'paper' or 'errors', got {self.network_inputs!r}")
         centers = self.centers
         if isinstance(centers, (str, bytes)) or not hasattr(centers, "__iter__"):
             raise ParameterError("Gains.centers must be a sequence of 7 finite numbers")

@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields
 
 from . import _core
 from .errors import ParameterError
-from .params import QuadParams, check_finite, check_positive
+from .params import Gains, QuadParams, check_finite, check_positive
 
 __all__ = ["Actuators", "Vehicle", "LAYOUTS", "vehicle", "vehicles"]
 
@@ -76,6 +76,19 @@ class Vehicle:
             raise ParameterError(f"Vehicle.params must be a QuadParams, got {type(self.params).__name__}")
         if self.actuators is not None and not isinstance(self.actuators, Actuators):
             raise ParameterError(f"Vehicle.actuators must be an Actuators or None, got {type(self.actuators).__name__}")
+
+    def gains(self, controller: str = "rbfnn-intsmc", rate_hz: float = 500.0) -> Gains:
+        """The gains of ``controller`` for this vehicle at ``rate_hz`` by the gain rule of
+        ``docs/controllers.md``: from the mass, inertia, rotor authority, motor time constant
+        and the control rate (the paper's gains for a vehicle without actuators)."""
+        from ._bridge import params_config
+
+        if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not rate_hz > 0:
+            raise ParameterError(f"rate_hz must be finite and > 0, got {rate_hz!r}")
+        act = None if self.actuators is None else self.actuators.as_dict()
+        raw = _core.vehicle_gains(controller, params_config(self.params), act, float(rate_hz))
+        raw["centers"] = tuple(raw["centers"])
+        return Gains(**raw)
 
     @property
     def hover_speed(self) -> float:

@@ -492,7 +492,7 @@ mod tests {
     fn a_diverging_flight_stops_with_its_time() {
         let flight = paper_4_1();
         let gains = Gains {
-            kv: 1e6,
+            rho_n: 1e5,
             ..Gains::default()
         };
         let mut c =

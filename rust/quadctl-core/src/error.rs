@@ -17,13 +17,24 @@ pub enum CoreError {
         field: &'static str,
         reason: &'static str,
     },
+    /// A gain too large for the control rate: `gain * h` (or the quantity `what` built from
+    /// it) must stay below `limit` for the discrete-time law to be stable at `rate_hz`.
+    TooFastForRate {
+        field: &'static str,
+        what: &'static str,
+        product: f64,
+        limit: f64,
+        rate_hz: f64,
+    },
 }
 
 impl CoreError {
     /// The field the error is about, e.g. `"params.m"`.
     pub fn field(&self) -> &'static str {
         match self {
-            CoreError::OutOfRange { field, .. } | CoreError::Invalid { field, .. } => field,
+            CoreError::OutOfRange { field, .. }
+            | CoreError::Invalid { field, .. }
+            | CoreError::TooFastForRate { field, .. } => field,
         }
     }
 }
@@ -37,6 +48,17 @@ impl fmt::Display for CoreError {
                 allowed,
             } => write!(f, "{field} must be {allowed}, got {value}"),
             CoreError::Invalid { field, reason } => write!(f, "{field}: {reason}"),
+            CoreError::TooFastForRate {
+                field,
+                what,
+                product,
+                limit,
+                rate_hz,
+            } => write!(
+                f,
+                "{field} is too large for rate_hz = {rate_hz}: {what} = {product:.4} must be below {limit:.4} \
+                 (lower the gain or raise the control rate)"
+            ),
         }
     }
 }

@@ -102,6 +102,7 @@ fn gains() -> impl Strategy<Value = Gains> {
             se3_kd_z: 9.0 * pos[3] / 10.0,
             se3_kr: 544.0 * smc[0] / 100.0,
             se3_kw: 46.64 * smc[3] / 100.0,
+            ..Gains::default()
         })
 }
 

@@ -6,6 +6,7 @@ use nalgebra::Vector3;
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use quadctl_core::controller::NetworkInputs;
 use quadctl_core::disturbance::{Disturbances, NoiseConfig};
 use quadctl_core::mixer::Layout;
 use quadctl_core::plant::{Actuators, Air, PlantConfig, SensorNoise, Sensors, Wind};
@@ -121,6 +122,19 @@ pub fn gains(d: &Bound<'_, PyDict>) -> PyResult<Gains> {
         se3_kd_z: get(d, c, "se3_kd_z")?,
         se3_kr: get(d, c, "se3_kr")?,
         se3_kw: get(d, c, "se3_kw")?,
+        tilt_max: get(d, c, "tilt_max")?,
+        adapt_sigma: get(d, c, "adapt_sigma")?,
+        adapt_emod: get(d, c, "adapt_emod")?,
+        w_max: get(d, c, "w_max")?,
+        accel_ff: get(d, c, "accel_ff")?,
+        network_inputs: {
+            let name: String = get(d, c, "network_inputs")?;
+            NetworkInputs::from_name(&name).ok_or_else(|| {
+                parameter_error(format!(
+                    "gains.network_inputs must be 'paper' or 'errors', got {name:?}"
+                ))
+            })?
+        },
     }
     .validate()
     .map_err(core_error)

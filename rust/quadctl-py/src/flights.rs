@@ -130,7 +130,16 @@ impl Job {
             .map_err(|_| crate::unknown_controller(controller))?;
         let flight = convert::flight(flight)?;
         let gains = convert::gains(gains)?;
-        AnyController::new(kind, &flight.params, &gains, flight.rate_hz).map_err(core_error)?;
+        // The controller knows the vehicle's rotors when the plant has them (a flight computer
+        // knows its motors) and allocates to them.
+        AnyController::for_vehicle(
+            kind,
+            &flight.params,
+            flight.plant.actuators,
+            &gains,
+            flight.rate_hz,
+        )
+        .map_err(core_error)?;
         Ok(Self {
             flight,
             kind,
@@ -151,9 +160,10 @@ impl Job {
         }
         let invalid = |e: quadctl_core::CoreError| Failure::Invalid(e.to_string());
         guarded("simulate", || {
-            let mut c = AnyController::new(
+            let mut c = AnyController::for_vehicle(
                 self.kind,
                 &self.flight.params,
+                self.flight.plant.actuators,
                 &self.gains,
                 self.flight.rate_hz,
             )

@@ -179,21 +179,25 @@ struct PyController {
 #[pymethods]
 impl PyController {
     #[new]
+    #[pyo3(signature = (name, params, gains, rate_hz, actuators=None))]
     fn new(
         name: &str,
         params: &Bound<'_, PyDict>,
         gains: &Bound<'_, PyDict>,
         rate_hz: f64,
+        actuators: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let kind = ControllerKind::from_name(name).map_err(|_| unknown_controller(name))?;
         let p = convert::params(params)?;
         let g = convert::gains(gains)?;
+        let a = actuators.map(convert::actuators).transpose()?;
         if !(rate_hz.is_finite() && rate_hz > 0.0) {
             return Err(parameter_error(format!(
                 "rate_hz must be finite and > 0, got {rate_hz}"
             )));
         }
-        let inner = AnyController::new(kind, &p, &g, rate_hz).map_err(errors::core_error)?;
+        let inner =
+            AnyController::for_vehicle(kind, &p, a, &g, rate_hz).map_err(errors::core_error)?;
         Ok(Self {
             inner,
             kind,
@@ -265,6 +269,10 @@ impl PyController {
             PyArray1::from_slice(py, &d.attitude_command),
         )?;
         out.set_item("flags", d.flags)?;
+        out.set_item(
+            "rotor_commands",
+            PyArray1::from_slice(py, &d.rotor_commands),
+        )?;
         Ok(out)
     }
 
@@ -376,7 +384,33 @@ fn vehicle_presets<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
 /// The core's default gains, for checking the Python defaults against.
 #[pyfunction]
 fn default_gains<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-    let g = quadctl_core::Gains::default();
+    gains_dict(py, &quadctl_core::Gains::default())
+}
+
+/// The gain rule (`quadctl_core::controller::gain_rule`): the gains of controller `name` for
+/// vehicle `params` with rotors `actuators` (`None`: the paper's gains) at `rate_hz`.
+#[pyfunction]
+fn vehicle_gains<'py>(
+    py: Python<'py>,
+    name: &str,
+    params: &Bound<'py, PyDict>,
+    actuators: Option<&Bound<'py, PyDict>>,
+    rate_hz: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let kind = ControllerKind::from_name(name).map_err(|_| unknown_controller(name))?;
+    let p = convert::params(params)?;
+    let a = actuators.map(convert::actuators).transpose()?;
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return Err(parameter_error(format!(
+            "rate_hz must be finite and > 0, got {rate_hz}"
+        )));
+    }
+    let g = quadctl_core::controller::gain_rule::vehicle_gains(kind, &p, a.as_ref(), rate_hz)
+        .map_err(errors::core_error)?;
+    gains_dict(py, &g)
+}
+
+fn gains_dict<'py>(py: Python<'py>, g: &quadctl_core::Gains) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("centers", g.centers.to_vec())?;
     for (k, v) in [
@@ -406,9 +440,15 @@ fn default_gains<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         ("se3_kd_z", g.se3_kd_z),
         ("se3_kr", g.se3_kr),
         ("se3_kw", g.se3_kw),
+        ("tilt_max", g.tilt_max),
+        ("adapt_sigma", g.adapt_sigma),
+        ("adapt_emod", g.adapt_emod),
+        ("w_max", g.w_max),
+        ("accel_ff", g.accel_ff),
     ] {
         d.set_item(k, v)?;
     }
+    d.set_item("network_inputs", g.network_inputs.name())?;
     Ok(d)
 }
 
@@ -439,6 +479,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(default_gains, m)?)?;
     m.add_function(wrap_pyfunction!(vehicle_presets, m)?)?;
+    m.add_function(wrap_pyfunction!(vehicle_gains, m)?)?;
     m.add_function(wrap_pyfunction!(_debug_panic, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate_batch, m)?)?;

@@ -3,9 +3,11 @@
 
 use nalgebra::Vector3;
 
-use super::{FLAG_PHI_CLAMP, FLAG_THETA_CLAMP, FLAG_THRUST_FLOOR};
+use super::{
+    FLAG_PHI_CLAMP, FLAG_THETA_CLAMP, FLAG_THRUST_FLOOR, FLAG_THRUST_LIMIT, FLAG_TILT_LIMIT,
+};
 use crate::dynamics::EulerTrig;
-use crate::math::{asin, cos};
+use crate::math::{asin, atan2, cos, sqrt, tan};
 use crate::params::QuadParams;
 
 /// The thrust and unfiltered attitude command of eq. (25), with the clamp flags.
@@ -33,12 +35,19 @@ pub fn thrust_and_attitude(
     let mut flags = 0;
     let mut thrust = p.m * a[2] / (trig.ct * trig.cf);
     // A NaN thrust is floored too, so the division below stays finite.
-    if thrust.is_nan() || thrust < thrust_min {
+    let (u1, u2) = if thrust.is_nan() || thrust < thrust_min {
         thrust = thrust_min;
         flags |= FLAG_THRUST_FLOOR;
-    }
-    let u1 = p.m * a[0] / thrust;
-    let u2 = p.m * a[1] / thrust;
+        // The paper is silent here. With the thrust floored, `m a_x / T` of (11) grows without
+        // bound as the law asks for less thrust; instead the attitude points the thrust along
+        // `a' = [a_x, a_y, max(a_z, T_min / m)]`: u = a'_xy / |a'|, so both arcsin arguments of
+        // (25) stay in [-1, 1] (docs/algorithm.md 9.3).
+        let az = a[2].max(thrust_min / p.m);
+        let norm = sqrt(a[0] * a[0] + a[1] * a[1] + az * az);
+        (a[0] / norm, a[1] / norm)
+    } else {
+        (p.m * a[0] / thrust, p.m * a[1] / thrust)
+    };
     let (sp, cp) = (trig.sp, trig.cp);
     let (arg_phi, clamped) = clamp_unit(u1 * sp - u2 * cp);
     if clamped {
@@ -53,6 +62,68 @@ pub fn thrust_and_attitude(
         thrust,
         phi,
         theta: asin(arg_theta),
+        flags,
+    }
+}
+
+/// The thrust vector: from the desired acceleration `a` (with `g e3`), the thrust direction
+/// `z_b = a / |a|` with its tilt limited to `tilt_max` and the thrust `m |a|` clamped to
+/// `[thrust_min, thrust_max]` with vertical priority (the vertical part kept, the horizontal
+/// part scaled into what is left), as PX4's `PositionControl` does; the attitude command is the
+/// one whose body z axis is `z_b` at the measured yaw (eq. 25 with `T = m |a|`, where both
+/// arcsin arguments are in [-1, 1] by construction). `FLAG_TILT_LIMIT` and `FLAG_THRUST_LIMIT`
+/// report the limits that acted (docs/algorithm.md 9.3).
+pub fn thrust_vector(
+    a: &Vector3<f64>,
+    trig: &EulerTrig,
+    p: &QuadParams,
+    thrust_min: f64,
+    thrust_max: f64,
+    tilt_max: f64,
+) -> AttitudeCommand {
+    let mut flags = 0;
+    let a_min = thrust_min / p.m;
+    let a_max = thrust_max / p.m;
+    // Never ask for less than the floor upwards: a downward or tiny vertical part flips the
+    // vehicle or divides by zero.
+    let mut az = a[2];
+    // Written so that a NaN vertical part is floored too.
+    if az.is_nan() || az < a_min {
+        az = a_min;
+        flags |= FLAG_THRUST_LIMIT;
+    }
+    if az > a_max {
+        az = a_max;
+        flags |= FLAG_THRUST_LIMIT;
+    }
+    let (mut ax, mut ay) = (a[0], a[1]);
+    let mut horizontal = sqrt(ax * ax + ay * ay);
+    let cone = az * tan(tilt_max);
+    let room = sqrt((a_max * a_max - az * az).max(0.0));
+    let allowed = cone.min(room);
+    if horizontal > allowed {
+        let scale = allowed / horizontal;
+        ax *= scale;
+        ay *= scale;
+        horizontal = allowed;
+        flags |= if cone <= room {
+            FLAG_TILT_LIMIT
+        } else {
+            FLAG_THRUST_LIMIT
+        };
+    }
+    let norm = sqrt(horizontal * horizontal + az * az);
+    let thrust = (p.m * norm).max(thrust_min);
+    // z_b in the yaw frame: [ctheta... ]: u1' = stheta cphi, u2' = sphi.
+    let (zx, zy, zz) = (ax / norm, ay / norm, az / norm);
+    let along = trig.cp * zx + trig.sp * zy;
+    let across = trig.sp * zx - trig.cp * zy;
+    let phi = asin(across.clamp(-1.0, 1.0));
+    let theta = atan2(along, zz);
+    AttitudeCommand {
+        thrust,
+        phi,
+        theta,
         flags,
     }
 }
@@ -162,11 +233,57 @@ mod tests {
     fn clamps_and_floors_are_flagged() {
         let p = QuadParams::default();
         let s = State::zeros();
-        let cmd = thrust_and_attitude(&Vector3::new(100.0, 0.0, 0.1), &trig(&s), &p, 0.5);
-        assert_eq!(cmd.flags & FLAG_THETA_CLAMP, FLAG_THETA_CLAMP);
+        let cmd = thrust_and_attitude(&Vector3::new(100.0, 0.0, 2.0), &trig(&s), &p, 0.5);
+        assert_eq!(cmd.flags, FLAG_THETA_CLAMP);
         let cmd = thrust_and_attitude(&Vector3::new(0.0, 0.0, -3.0), &trig(&s), &p, 0.5);
         assert_eq!(cmd.flags, FLAG_THRUST_FLOOR);
         assert_eq!(cmd.thrust, 0.5);
+    }
+
+    #[test]
+    fn a_floored_thrust_keeps_the_attitude_command_bounded() {
+        // Asking for less than the floor (a_z < T_min / m) with a sideways acceleration: the
+        // paper's u1 = m a_x / T_min would be 12; the command points the floor's thrust instead.
+        let p = QuadParams::default();
+        let s = State::zeros();
+        let floor = 0.05 * p.m * p.g;
+        let cmd = thrust_and_attitude(&Vector3::new(6.0, 0.0, -1.0), &trig(&s), &p, floor);
+        assert_eq!(cmd.flags, FLAG_THRUST_FLOOR);
+        let az = floor / p.m;
+        let expected = (6.0 / (36.0 + az * az).sqrt()).asin();
+        assert!((cmd.theta - expected).abs() < 1e-12 && cmd.phi.abs() < 1e-15);
+    }
+
+    #[test]
+    fn thrust_vector_points_the_thrust_and_respects_its_limits() {
+        let p = QuadParams::default();
+        let mut s = State::zeros();
+        s[5] = 0.7;
+        let t = trig(&s);
+        let (tmin, tmax) = (0.05 * p.m * p.g, 2.0 * p.m * p.g);
+        // Inside every limit: the thrust direction is that of a and T = m |a|.
+        let a = Vector3::new(1.2, -0.7, p.g + 0.5);
+        let cmd = thrust_vector(&a, &t, &p, tmin, tmax, 0.6);
+        assert_eq!(cmd.flags, 0);
+        assert!((cmd.thrust - p.m * a.norm()).abs() < 1e-12);
+        let dir = crate::dynamics::thrust_direction(&Vector3::new(cmd.phi, cmd.theta, s[5]));
+        assert!((dir - a / a.norm()).norm() < 1e-12);
+        // A large sideways demand is held to the tilt cone, the vertical part kept.
+        let cmd = thrust_vector(&Vector3::new(30.0, 0.0, p.g), &t, &p, tmin, tmax, 0.6);
+        assert_eq!(cmd.flags, FLAG_TILT_LIMIT);
+        let dir = crate::dynamics::thrust_direction(&Vector3::new(cmd.phi, cmd.theta, s[5]));
+        assert!((dir[2].acos() - 0.6).abs() < 1e-12);
+        assert!((cmd.thrust * dir[2] - p.m * p.g).abs() < 1e-9);
+        // Past the top thrust: vertical priority, then what is left sideways.
+        let cmd = thrust_vector(&Vector3::new(15.0, 0.0, 1.9 * p.g), &t, &p, tmin, tmax, 1.2);
+        assert_eq!(cmd.flags, FLAG_THRUST_LIMIT);
+        assert!((cmd.thrust - tmax).abs() < 1e-9);
+        let dir = crate::dynamics::thrust_direction(&Vector3::new(cmd.phi, cmd.theta, s[5]));
+        assert!((cmd.thrust * dir[2] - 1.9 * p.m * p.g).abs() < 1e-9);
+        // Asking to fall faster than gravity: the floor, upright.
+        let cmd = thrust_vector(&Vector3::new(0.0, 0.0, -5.0), &t, &p, tmin, tmax, 0.6);
+        assert_eq!((cmd.thrust, cmd.flags), (tmin, FLAG_THRUST_LIMIT));
+        assert!(cmd.phi.abs() < 1e-15 && cmd.theta.abs() < 1e-15);
     }
 
     #[test]

@@ -51,6 +51,7 @@ impl PositionLaw for Backstepping {
         r: &RefSample,
         p: &QuadParams,
         h: f64,
+        hold: bool,
         _diag: &mut Diagnostics,
     ) -> Vector3<f64> {
         let e1 = r.pos - position(s);
@@ -58,7 +59,9 @@ impl PositionLaw for Backstepping {
             let e2 = r.vel + e1 * self.k1 + self.chi * self.lambda - velocity(s);
             let a = r.acc + e1 * (1.0 - self.k1 * self.k1 + self.lambda) + e2 * (self.k1 + self.k2)
                 - self.chi * (self.k1 * self.lambda);
-            self.chi += e1 * h;
+            if !hold {
+                self.chi += e1 * h;
+            }
             a
         } else {
             let e2 = r.vel + e1 * self.k1 - velocity(s);

@@ -1,6 +1,35 @@
 //! Gains of every controller, with the paper's values as defaults (docs/algorithm.md, 9 and 11).
 
-use crate::error::{finite, positive, CoreError};
+use crate::error::{finite, non_negative, positive, CoreError};
+
+/// What the RBF network reads (eq. 18's `X`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NetworkInputs {
+    /// The paper's 15 inputs `[xi_err, xi_err_d, xi_r, xi_r_d, xi_r_dd]`: absolute positions,
+    /// so the network's help depends on where the origin is.
+    #[default]
+    Paper,
+    /// The 12 origin-free inputs `[xi_err, xi_err_d, xi_r_d, xi_r_dd]`: the same flight
+    /// anywhere gives the same control.
+    Errors,
+}
+
+impl NetworkInputs {
+    pub fn name(self) -> &'static str {
+        match self {
+            NetworkInputs::Paper => "paper",
+            NetworkInputs::Errors => "errors",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "paper" => Some(NetworkInputs::Paper),
+            "errors" => Some(NetworkInputs::Errors),
+            _ => None,
+        }
+    }
+}
 
 /// All gains. Proposed controller: `lam` (Lambda, eq. 14), `kv` (K_v, eq. 20), `adapt` (A,
 /// eq. 21), `sigma`, `centers` (eq. 18), `k_w, rho_w, a_w` (eqs. 27, 31 and the outer
@@ -10,6 +39,13 @@ use crate::error::{finite, positive, CoreError};
 /// (nonlinear H-infinity weights). Geometric SE(3) controller (`se3.rs`): position gains
 /// `se3_kp_xy, se3_kp_z` (s^-2) and `se3_kd_xy, se3_kd_z` (s^-1), inertia-normalised attitude
 /// gains `se3_kr` (s^-2) and `se3_kw` (s^-1); the defaults are RotorPy's `SE3Control`.
+///
+/// Real-vehicle features, each off at its default (the paper's law): `tilt_max` (rad; > 0 builds
+/// the thrust and attitude command as a thrust vector limited to that cone, with the thrust
+/// clamped to what the rotors give, instead of eq. 25), `adapt_sigma` (sigma-modification of
+/// eq. 21), `adapt_emod` (e-modification), `w_max` (projection of the weights to
+/// `||W||_F <= w_max`; 0: none), `network_inputs` (`Errors`: origin-free inputs), `accel_ff`
+/// (reference acceleration feed-forward in eq. 20).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gains {
     pub lam: f64,
@@ -39,6 +75,14 @@ pub struct Gains {
     pub se3_kd_z: f64,
     pub se3_kr: f64,
     pub se3_kw: f64,
+    pub tilt_max: f64,
+    pub adapt_sigma: f64,
+    pub adapt_emod: f64,
+    pub w_max: f64,
+    pub network_inputs: NetworkInputs,
+    /// Share (0 to 1) of the reference acceleration `xi_r_dd` fed forward into eq. (20)'s
+    /// desired acceleration (0: the paper's law, which leaves it to the network).
+    pub accel_ff: f64,
 }
 
 impl Default for Gains {
@@ -71,6 +115,12 @@ impl Default for Gains {
             se3_kd_z: 9.0,
             se3_kr: 544.0,
             se3_kw: 46.64,
+            tilt_max: 0.0,
+            adapt_sigma: 0.0,
+            adapt_emod: 0.0,
+            w_max: 0.0,
+            network_inputs: NetworkInputs::Paper,
+            accel_ff: 0.0,
         }
     }
 }
@@ -112,6 +162,80 @@ impl Gains {
         for c in self.centers {
             finite("gains.centers", c)?;
         }
+        non_negative("gains.adapt_sigma", self.adapt_sigma)?;
+        non_negative("gains.adapt_emod", self.adapt_emod)?;
+        non_negative("gains.w_max", self.w_max)?;
+        if !(0.0..=1.0).contains(&self.accel_ff) {
+            return Err(CoreError::OutOfRange {
+                field: "gains.accel_ff",
+                value: self.accel_ff,
+                allowed: "in [0, 1] (0: the paper's eq. 20)",
+            });
+        }
+        if !(0.0..1.5).contains(&self.tilt_max) {
+            return Err(CoreError::OutOfRange {
+                field: "gains.tilt_max",
+                value: self.tilt_max,
+                allowed: "in [0, 1.5) rad (0: the paper's eq. 25)",
+            });
+        }
         Ok(*self)
+    }
+
+    /// Refuse gains whose discrete-time laws are unstable at `rate_hz` (docs/controllers.md,
+    /// "Gains and the control rate"): the command filter advanced by semi-implicit Euler is
+    /// stable for `2 zeta x < 2` and `x^2 + 4 zeta x < 4` with `x = filter_wn h` (Jury's test);
+    /// a first-order loop `e' = -k e` advanced once per period needs `k h < 2`.
+    pub fn check_rate(&self, rate_hz: f64, hierarchical: bool) -> Result<(), CoreError> {
+        let h = 1.0 / rate_hz;
+        let first_order: &[(&'static str, f64)] = if hierarchical {
+            &[
+                ("gains.k_w", self.k_w),
+                ("gains.k_n", self.k_n),
+                ("gains.kv", self.kv),
+                ("gains.lam", self.lam),
+                ("gains.bs_k1", self.bs_k1),
+                ("gains.bs_k2", self.bs_k2),
+            ]
+        } else {
+            &[
+                ("gains.se3_kw", self.se3_kw),
+                ("gains.se3_kd_z", self.se3_kd_z),
+            ]
+        };
+        for &(field, k) in first_order {
+            if k * h >= 2.0 {
+                return Err(CoreError::TooFastForRate {
+                    field,
+                    what: "gain * h",
+                    product: k * h,
+                    limit: 2.0,
+                    rate_hz,
+                });
+            }
+        }
+        if hierarchical {
+            let (x, z) = (self.filter_wn * h, self.filter_zeta);
+            // x^2 + 4 zeta x < 4 has the root x = 2 (sqrt(zeta^2 + 1) - zeta).
+            let limit = (2.0 * (crate::math::sqrt(z * z + 1.0) - z)).min(1.0 / z);
+            if x >= limit {
+                return Err(CoreError::TooFastForRate {
+                    field: "gains.filter_wn",
+                    what: "filter_wn * h (the command filter, semi-implicit Euler)",
+                    product: x,
+                    limit,
+                    rate_hz,
+                });
+            }
+        } else if crate::math::sqrt(self.se3_kr) * h >= 2.0 {
+            return Err(CoreError::TooFastForRate {
+                field: "gains.se3_kr",
+                what: "sqrt(se3_kr) * h",
+                product: crate::math::sqrt(self.se3_kr) * h,
+                limit: 2.0,
+                rate_hz,
+            });
+        }
+        Ok(())
     }
 }

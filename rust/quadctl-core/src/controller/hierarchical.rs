@@ -3,11 +3,24 @@
 
 use nalgebra::Vector3;
 
-use super::attitude_reference::{thrust_and_attitude, AttitudeRef, CommandFilter};
-use super::{Controller, Diagnostics, Gains};
+use super::allocation::allocate;
+use super::attitude_reference::{thrust_and_attitude, thrust_vector, AttitudeRef, CommandFilter};
+use super::{Controller, Diagnostics, Gains, FLAG_THRUST_LIMIT, FLAG_TILT_LIMIT};
 use crate::dynamics::{attitude, EulerTrig, State};
 use crate::params::QuadParams;
+use crate::plant::Actuators;
 use crate::trajectory::RefSample;
+
+/// Which parts of the last command the vehicle could not make: the anti-windup of the next
+/// period (PX4's rate loop also uses its allocator's saturation of the previous cycle). All
+/// `false` on the paper's ideal plant, where the laws integrate as the paper writes them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Saturation {
+    /// The thrust vector was tilt- or thrust-limited: position integrals and adaptation hold.
+    pub position: bool,
+    /// Roll, pitch, yaw torque cut by the allocation: that axis's attitude integrals hold.
+    pub axes: [bool; 3],
+}
 
 /// A translational law: the desired acceleration `a` (with `g e3`) the thrust must produce.
 pub trait PositionLaw {
@@ -17,13 +30,15 @@ pub trait PositionLaw {
     fn nonfinite_state(&self) -> Option<&'static str> {
         None
     }
-    /// One period of length `h`; may fill `f_hat` and `w_norm` of `diag`.
+    /// One period of length `h`; may fill `f_hat` and `w_norm` of `diag`. With `hold`, the
+    /// law's integrals and adaptation do not advance (anti-windup).
     fn desired_acceleration(
         &mut self,
         s: &State,
         r: &RefSample,
         p: &QuadParams,
         h: f64,
+        hold: bool,
         diag: &mut Diagnostics,
     ) -> Vector3<f64>;
 }
@@ -37,7 +52,9 @@ pub trait AttitudeLaw {
         None
     }
     /// One period of length `h`; `trig` holds the sines and cosines of the measured attitude
-    /// of `s` (for `M(eta)` and `C(eta, eta_d)`).
+    /// of `s` (for `M(eta)` and `C(eta, eta_d)`). The integrals of the axes marked in `hold`
+    /// do not advance (anti-windup).
+    #[allow(clippy::too_many_arguments)]
     fn torque(
         &mut self,
         r: &AttitudeRef,
@@ -45,6 +62,7 @@ pub trait AttitudeLaw {
         trig: &EulerTrig,
         p: &QuadParams,
         h: f64,
+        hold: &[bool; 3],
     ) -> Vector3<f64>;
 }
 
@@ -54,6 +72,11 @@ pub struct Hierarchical<P, A> {
     params: QuadParams,
     h: f64,
     thrust_min: f64,
+    /// The thrust-vector cone (rad); 0 for the paper's eq. (25).
+    tilt_max: f64,
+    /// The rotors the controller allocates to, if it knows them.
+    rotors: Option<Actuators>,
+    saturation: Saturation,
     pub position: P,
     pub attitude: A,
     phi_filter: CommandFilter,
@@ -62,12 +85,23 @@ pub struct Hierarchical<P, A> {
 }
 
 impl<P: PositionLaw, A: AttitudeLaw> Hierarchical<P, A> {
-    /// `params` and `gains` are assumed validated (see `AnyController::new`).
-    pub fn new(params: QuadParams, gains: &Gains, rate_hz: f64, position: P, attitude: A) -> Self {
+    /// `params` and `gains` are assumed validated (see `AnyController::new`); with `rotors`
+    /// the controller allocates its command to them (and knows their top thrust).
+    pub fn new(
+        params: QuadParams,
+        rotors: Option<Actuators>,
+        gains: &Gains,
+        rate_hz: f64,
+        position: P,
+        attitude: A,
+    ) -> Self {
         Self {
             params,
             h: 1.0 / rate_hz,
             thrust_min: gains.thrust_min_ratio * params.m * params.g,
+            tilt_max: gains.tilt_max,
+            rotors,
+            saturation: Saturation::default(),
             position,
             attitude,
             phi_filter: CommandFilter::new(gains.filter_wn, gains.filter_zeta),
@@ -83,17 +117,39 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
         self.attitude.reset();
         self.phi_filter.reset();
         self.theta_filter.reset();
+        self.saturation = Saturation::default();
         self.diag = Diagnostics::default();
     }
 
     fn update(&mut self, _t: f64, s: &State, r: &RefSample) -> [f64; 4] {
         let mut diag = Diagnostics::default();
-        let a = self
-            .position
-            .desired_acceleration(s, r, &self.params, self.h, &mut diag);
+        let hold = self.saturation;
+        let a = self.position.desired_acceleration(
+            s,
+            r,
+            &self.params,
+            self.h,
+            hold.position,
+            &mut diag,
+        );
         // The measured attitude's sines and cosines, once, for eq. (25) and for M and C.
         let trig = EulerTrig::new(&attitude(s));
-        let cmd = thrust_and_attitude(&a, &trig, &self.params, self.thrust_min);
+        let cmd = if self.tilt_max > 0.0 {
+            let thrust_max = match &self.rotors {
+                Some(act) => 4.0 * self.params.b * act.omega_max * act.omega_max,
+                None => f64::INFINITY,
+            };
+            thrust_vector(
+                &a,
+                &trig,
+                &self.params,
+                self.thrust_min,
+                thrust_max,
+                self.tilt_max,
+            )
+        } else {
+            thrust_and_attitude(&a, &trig, &self.params, self.thrust_min)
+        };
         let phi = self.phi_filter.update(cmd.phi, self.h);
         let theta = self.theta_filter.update(cmd.theta, self.h);
         let att = AttitudeRef {
@@ -101,14 +157,30 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
             eta_d: Vector3::new(phi[1], theta[1], r.psi[1]),
             eta_dd: Vector3::new(phi[2], theta[2], r.psi[2]),
         };
-        let tau = self.attitude.torque(&att, s, &trig, &self.params, self.h);
+        let tau = self
+            .attitude
+            .torque(&att, s, &trig, &self.params, self.h, &hold.axes);
+        let mut u = [cmd.thrust, tau[0], tau[1], tau[2]];
+        let mut flags = cmd.flags;
+        let mut axes = [false; 3];
+        if let Some(act) = &self.rotors {
+            let out = allocate(act, &self.params, &u, &trig);
+            u = out.control;
+            flags |= out.flags;
+            axes = out.saturated_axes;
+            diag.rotor_commands = out.rotor_commands;
+        }
+        self.saturation = Saturation {
+            position: flags & (FLAG_TILT_LIMIT | FLAG_THRUST_LIMIT) != 0,
+            axes,
+        };
         diag.eta_r = att.eta;
         diag.eta_r_d = att.eta_d;
         diag.eta_r_dd = att.eta_dd;
         diag.attitude_command = [cmd.phi, cmd.theta];
-        diag.flags = cmd.flags;
+        diag.flags = flags;
         self.diag = diag;
-        [cmd.thrust, tau[0], tau[1], tau[2]]
+        u
     }
 
     fn diagnostics(&self) -> &Diagnostics {

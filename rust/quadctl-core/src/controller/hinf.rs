@@ -57,6 +57,7 @@ impl AttitudeLaw for HinfAttitude {
         trig: &EulerTrig,
         p: &QuadParams,
         h: f64,
+        hold: &[bool; 3],
     ) -> Vector3<f64> {
         let eta = attitude(s);
         let eta_d = attitude_rate(s);
@@ -71,7 +72,11 @@ impl AttitudeLaw for HinfAttitude {
         // M X y = (C + wu^-2 I) y: no solve with M.
         let mxy = c * y + y * self.inv_wu2;
         let tau = m * (r.eta_dd - direct) - mxy + c * r.eta_d;
-        self.integral += e * h;
+        for i in 0..3 {
+            if !hold[i] {
+                self.integral[i] += e[i] * h;
+            }
+        }
         tau
     }
 }
@@ -127,7 +132,7 @@ mod tests {
                 law.integral = Vector3::new(next(-0.1, 0.1), next(-0.1, 0.1), next(-0.1, 0.1));
                 let expected = documented(&law, &r, &s, &p);
                 let trig = EulerTrig::new(&attitude(&s));
-                let tau = law.torque(&r, &s, &trig, &p, 1e-3);
+                let tau = law.torque(&r, &s, &trig, &p, 1e-3, &[false; 3]);
                 let scale = 1.0 + expected.abs().max();
                 assert!(
                     (tau - expected).abs().max() < 1e-12 * scale,

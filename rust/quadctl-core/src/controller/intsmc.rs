@@ -66,6 +66,7 @@ impl AttitudeLaw for IntSmcAttitude {
         trig: &EulerTrig,
         p: &QuadParams,
         h: f64,
+        hold: &[bool; 3],
     ) -> Vector3<f64> {
         let eta = attitude(s);
         let eta_d = attitude_rate(s);
@@ -80,7 +81,12 @@ impl AttitudeLaw for IntSmcAttitude {
             v[i] += self.rho_w * sig;
             v_d[i] += self.rho_w * slope * s_w_d[i];
         }
-        self.int_w += e * h;
+        // Anti-windup: a saturated axis's integrals of (27) and (29) hold.
+        for i in 0..3 {
+            if !hold[i] {
+                self.int_w[i] += e[i] * h;
+            }
+        }
         // Inner loop (29), (32), with M and C from the measured attitude's trig.
         let ev = v - eta_d;
         let s_n = ev + self.int_n * self.k_n;
@@ -89,7 +95,11 @@ impl AttitudeLaw for IntSmcAttitude {
         for i in 0..3 {
             tau[i] += self.rho_n * self.sig_n.value(s_n[i]);
         }
-        self.int_n += ev * h;
+        for i in 0..3 {
+            if !hold[i] {
+                self.int_n[i] += ev[i] * h;
+            }
+        }
         tau
     }
 }

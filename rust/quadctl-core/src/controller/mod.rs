@@ -4,8 +4,10 @@
 //! smooth attitude references; an attitude law gives the torques. The geometric SE(3)
 //! controller (`se3`), the baseline of real flight software, is a controller of its own.
 
+mod allocation;
 mod attitude_reference;
 mod backstepping;
+pub mod gain_rule;
 mod gains;
 pub mod guard;
 mod hierarchical;
@@ -14,11 +16,14 @@ mod intsmc;
 mod rbfnn;
 mod se3;
 
-pub use attitude_reference::{thrust_and_attitude, AttitudeCommand, AttitudeRef, CommandFilter};
+pub use allocation::{allocate, Allocation};
+pub use attitude_reference::{
+    thrust_and_attitude, thrust_vector, AttitudeCommand, AttitudeRef, CommandFilter,
+};
 pub use backstepping::Backstepping;
-pub use gains::Gains;
+pub use gains::{Gains, NetworkInputs};
 pub use guard::Fault;
-pub use hierarchical::{AttitudeLaw, Hierarchical, PositionLaw};
+pub use hierarchical::{AttitudeLaw, Hierarchical, PositionLaw, Saturation};
 pub use hinf::HinfAttitude;
 pub use intsmc::IntSmcAttitude;
 pub use rbfnn::{RbfNetwork, RbfnnPosition, INPUTS, NODES};
@@ -29,6 +34,7 @@ use nalgebra::Vector3;
 use crate::dynamics::State;
 use crate::error::CoreError;
 use crate::params::QuadParams;
+use crate::plant::Actuators;
 use crate::trajectory::RefSample;
 
 /// Bit of [`Diagnostics::flags`]: the arcsin argument of `phi_r` (eq. 25) was clamped.
@@ -37,6 +43,15 @@ pub const FLAG_PHI_CLAMP: u8 = 1;
 pub const FLAG_THETA_CLAMP: u8 = 2;
 /// Bit of [`Diagnostics::flags`]: the commanded thrust was raised to its floor.
 pub const FLAG_THRUST_FLOOR: u8 = 4;
+/// Bit of [`Diagnostics::flags`]: the thrust vector was held to the tilt cone.
+pub const FLAG_TILT_LIMIT: u8 = 8;
+/// Bit of [`Diagnostics::flags`]: the thrust was clamped to what the rotors give (by the
+/// thrust vector or by the allocation).
+pub const FLAG_THRUST_LIMIT: u8 = 16;
+/// Bit of [`Diagnostics::flags`]: the allocation scaled the roll and pitch moments down.
+pub const FLAG_ATTITUDE_SATURATED: u8 = 32;
+/// Bit of [`Diagnostics::flags`]: the allocation cut the yaw moment.
+pub const FLAG_YAW_SATURATED: u8 = 64;
 
 /// What a controller reports about its last update, besides its output.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -53,6 +68,9 @@ pub struct Diagnostics {
     pub attitude_command: [f64; 2],
     /// `FLAG_*` bits.
     pub flags: u8,
+    /// Rotor speed commands (rad/s) of a controller that allocates to its vehicle's rotors;
+    /// zeros otherwise.
+    pub rotor_commands: [f64; 4],
 }
 
 /// The interface every quadctl controller implements.
@@ -162,20 +180,37 @@ pub enum AnyController {
 }
 
 impl AnyController {
-    /// Build controller `kind` for `params` and `gains`, running at `rate_hz`.
+    /// Build controller `kind` for `params` and `gains`, running at `rate_hz`, for the paper's
+    /// ideal actuation (no allocation).
     pub fn new(
         kind: ControllerKind,
         params: &QuadParams,
         gains: &Gains,
         rate_hz: f64,
     ) -> Result<Self, CoreError> {
+        Self::for_vehicle(kind, params, None, gains, rate_hz)
+    }
+
+    /// Build controller `kind` for the vehicle `params` with rotors `actuators` (the
+    /// controller then allocates its command to them; `None`: the paper's ideal actuation).
+    /// Gains that are unstable at `rate_hz` are refused ([`Gains::check_rate`]).
+    pub fn for_vehicle(
+        kind: ControllerKind,
+        params: &QuadParams,
+        actuators: Option<Actuators>,
+        gains: &Gains,
+        rate_hz: f64,
+    ) -> Result<Self, CoreError> {
         let params = params.validate()?;
         let gains = gains.validate()?;
         let rate_hz = crate::error::positive("rate_hz", rate_hz)?;
+        let actuators = actuators.map(|a| a.validate()).transpose()?;
+        gains.check_rate(rate_hz, kind != ControllerKind::Se3)?;
         Ok(match kind {
             ControllerKind::RbfnnIntSmc | ControllerKind::PdIntSmc => {
                 AnyController::Rbfnn(Hierarchical::new(
                     params,
+                    actuators,
                     &gains,
                     rate_hz,
                     RbfnnPosition::new(&gains, kind == ControllerKind::RbfnnIntSmc),
@@ -186,6 +221,7 @@ impl AnyController {
                 let integral = kind == ControllerKind::IntBsNlHinf;
                 AnyController::Backstepping(Hierarchical::new(
                     params,
+                    actuators,
                     &gains,
                     rate_hz,
                     Backstepping::new(&gains, integral),

@@ -4,7 +4,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 
 use super::guard::all_finite;
 use super::hierarchical::PositionLaw;
-use super::{Diagnostics, Gains};
+use super::{Diagnostics, Gains, NetworkInputs};
 use crate::dynamics::{position, velocity, State};
 use crate::math::{exp, sqrt};
 use crate::params::QuadParams;
@@ -21,6 +21,13 @@ pub struct RbfNetwork {
     centers: [f64; NODES],
     inv_sigma2: f64,
     adapt: f64,
+    /// How many of the `INPUTS` slots of `X` are used (15: the paper's; 12: origin-free).
+    inputs: usize,
+    /// sigma-modification `sigma` and e-modification `kappa` of the adaptive law (0: eq. 21).
+    leak_sigma: f64,
+    leak_emod: f64,
+    /// Projection bound on `||W||_F` (0: none).
+    w_max: f64,
     /// The weights `W_hat` (J x 3), zero at reset.
     pub weights: SMatrix<f64, NODES, 3>,
 }
@@ -31,6 +38,10 @@ impl RbfNetwork {
             centers,
             inv_sigma2: 1.0 / (sigma * sigma),
             adapt,
+            inputs: INPUTS,
+            leak_sigma: 0.0,
+            leak_emod: 0.0,
+            w_max: 0.0,
             weights: SMatrix::zeros(),
         }
     }
@@ -39,9 +50,10 @@ impl RbfNetwork {
     /// over every input. Since the center is the same scalar for all `n = 15` inputs,
     /// `||X - c_j||^2 = sum X_i^2 - 2 c_j sum X_i + n c_j^2`: two sums over `X` serve every node.
     pub fn basis(&self, x: &SVector<f64, INPUTS>) -> SVector<f64, NODES> {
-        let sum: f64 = x.iter().sum();
-        let sum_sq: f64 = x.iter().map(|xi| xi * xi).sum();
-        let n = INPUTS as f64;
+        let used = &x.as_slice()[..self.inputs];
+        let sum: f64 = used.iter().sum();
+        let sum_sq: f64 = used.iter().map(|xi| xi * xi).sum();
+        let n = self.inputs as f64;
         SVector::from_fn(|j, _| {
             let c = self.centers[j];
             // A rounding error may make the distance a hair negative when X = c_j; harmless.
@@ -53,6 +65,22 @@ impl RbfNetwork {
     /// Eq. (17): `f_hat = W^T p`.
     pub fn output(&self, p: &SVector<f64, NODES>) -> Vector3<f64> {
         self.weights.tr_mul(p)
+    }
+
+    /// The bounded adaptive law: sigma-modification `sigma`, e-modification `kappa`
+    /// (`W_dot = A (p gamma^T - (sigma + kappa |gamma|) W)`) and projection onto
+    /// `||W||_F <= w_max` (0: none); all 0 is eq. (21).
+    pub fn with_bounds(mut self, sigma: f64, kappa: f64, w_max: f64) -> Self {
+        self.leak_sigma = sigma;
+        self.leak_emod = kappa;
+        self.w_max = w_max;
+        self
+    }
+
+    /// Read only the first 12 inputs: the origin-free `[xi_err, xi_err_d, xi_r_d, xi_r_dd]`.
+    pub fn origin_free(mut self) -> Self {
+        self.inputs = 12;
+        self
     }
 
     /// Eq. (21) by explicit Euler over `h`: `W <- W + h A p gamma^T`.
@@ -71,18 +99,33 @@ impl RbfNetwork {
         h: f64,
     ) -> (Vector3<f64>, f64) {
         let rate = h * self.adapt;
+        let leak = self.leak_sigma + self.leak_emod * gamma.norm();
         let mut f_hat = Vector3::zeros();
         let mut norm2 = 0.0;
         for (k, mut column) in self.weights.column_iter_mut().enumerate() {
             let mut column_norm2 = 0.0;
             for (w, &pj) in column.iter_mut().zip(p.iter()) {
                 f_hat[k] += *w * pj;
-                *w += pj * gamma[k] * rate;
+                if leak == 0.0 {
+                    *w += pj * gamma[k] * rate;
+                } else {
+                    *w += (pj * gamma[k] - leak * *w) * rate;
+                }
                 column_norm2 += *w * *w;
             }
             norm2 += column_norm2;
         }
-        (f_hat, sqrt(norm2))
+        let mut norm = sqrt(norm2);
+        if self.w_max > 0.0 && norm > self.w_max {
+            self.weights *= self.w_max / norm;
+            norm = self.w_max;
+        }
+        (f_hat, norm)
+    }
+
+    /// `f_hat = W^T p` and `||W||_F` without adapting (the anti-windup hold).
+    pub fn hold(&self, p: &SVector<f64, NODES>) -> (Vector3<f64>, f64) {
+        (self.output(p), self.weights.norm())
     }
 }
 
@@ -94,15 +137,25 @@ pub struct RbfnnPosition {
     pub net: RbfNetwork,
     lam: f64,
     kv: f64,
+    accel_ff: f64,
     use_nn: bool,
 }
 
 impl RbfnnPosition {
     pub fn new(g: &Gains, use_nn: bool) -> Self {
+        let net = RbfNetwork::new(g.centers, g.sigma, g.adapt).with_bounds(
+            g.adapt_sigma,
+            g.adapt_emod,
+            g.w_max,
+        );
         Self {
-            net: RbfNetwork::new(g.centers, g.sigma, g.adapt),
+            net: match g.network_inputs {
+                NetworkInputs::Paper => net,
+                NetworkInputs::Errors => net.origin_free(),
+            },
             lam: g.lam,
             kv: g.kv,
+            accel_ff: g.accel_ff,
             use_nn,
         }
     }
@@ -123,24 +176,37 @@ impl PositionLaw for RbfnnPosition {
         r: &RefSample,
         p: &QuadParams,
         h: f64,
+        hold: bool,
         diag: &mut Diagnostics,
     ) -> Vector3<f64> {
         let e = r.pos - position(s);
         let ed = r.vel - velocity(s);
         let gamma = ed + e * self.lam;
         let mut a = gamma * self.kv;
+        if self.accel_ff != 0.0 {
+            a += r.acc * self.accel_ff;
+        }
         a[2] += p.g;
         if self.use_nn {
             let mut x = SVector::<f64, INPUTS>::zeros();
             for i in 0..3 {
                 x[i] = e[i];
                 x[3 + i] = ed[i];
-                x[6 + i] = r.pos[i];
-                x[9 + i] = r.vel[i];
-                x[12 + i] = r.acc[i];
+                if self.net.inputs == INPUTS {
+                    x[6 + i] = r.pos[i];
+                    x[9 + i] = r.vel[i];
+                    x[12 + i] = r.acc[i];
+                } else {
+                    x[6 + i] = r.vel[i];
+                    x[9 + i] = r.acc[i];
+                }
             }
             let basis = self.net.basis(&x);
-            let (f_hat, w_norm) = self.net.step(&basis, &gamma, h);
+            let (f_hat, w_norm) = if hold {
+                self.net.hold(&basis)
+            } else {
+                self.net.step(&basis, &gamma, h)
+            };
             a += f_hat;
             diag.f_hat = f_hat;
             diag.w_norm = w_norm;

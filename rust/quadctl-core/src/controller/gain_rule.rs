@@ -1,0 +1,206 @@
+//! A gain rule for any vehicle (docs/controllers.md, "A gain rule for any vehicle"): gains
+//! derived from the vehicle's mass, inertia, rotor authority, motor time constant and the
+//! control rate, not tuned per preset. The paper's vehicle (no actuators) keeps the paper's gains.
+
+use super::{ControllerKind, Gains, NetworkInputs};
+use crate::error::CoreError;
+use crate::math::{acos, sqrt};
+use crate::params::QuadParams;
+use crate::plant::Actuators;
+
+/// The loop bandwidths the rule chooses, with the reasons they are what they are.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bandwidths {
+    /// Attitude bandwidth `w_a` (rad/s): the smallest of the three limits below.
+    pub attitude: f64,
+    /// `0.8 / motor_tau`: the attitude loop stays below the motors' own pole.
+    pub motor_limit: f64,
+    /// `rate_hz / 25`: at least 25 control periods per radian of attitude phase
+    /// (`w_a h <= 0.04`), far inside the discrete-time limits of [`Gains::check_rate`].
+    pub rate_limit: f64,
+    /// `sqrt(alpha_max / 0.5)`: a 0.5 rad attitude error does not ask for more angular
+    /// acceleration than the rotors give about the weakest roll/pitch axis at hover.
+    pub authority_limit: f64,
+    /// Position bandwidth `Lambda = w_a / 5` (rad/s).
+    pub position: f64,
+}
+
+/// Largest body moment about each axis (N m) that the rotors make at hover thrust: one side
+/// of the rotors up to `omega_max`, the other down to `omega_min`.
+pub fn moment_authority(p: &QuadParams, act: &Actuators) -> [f64; 3] {
+    let (lo, hi) = (act.omega_min * act.omega_min, act.omega_max * act.omega_max);
+    let hover = p.m * p.g / (4.0 * p.b);
+    let room = (hi - hover).min(hover - lo).max(0.0);
+    core::array::from_fn(|axis| {
+        let mut unit = [0.0; 4];
+        unit[axis + 1] = 1.0;
+        let w = act.layout.squared_speeds(&unit, p);
+        let per_newton_metre = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        room / per_newton_metre
+    })
+}
+
+/// The bandwidths of [`vehicle_gains`] for vehicle `p` with rotors `act` at `rate_hz`.
+pub fn bandwidths(p: &QuadParams, act: &Actuators, rate_hz: f64) -> Bandwidths {
+    let motor_limit = if act.motor_tau > 0.0 {
+        0.8 / act.motor_tau
+    } else {
+        f64::INFINITY
+    };
+    let rate_limit = rate_hz / 25.0;
+    let m = moment_authority(p, act);
+    let alpha = (m[0] / p.ixx).min(m[1] / p.iyy);
+    let authority_limit = sqrt(alpha / 0.5);
+    let attitude = motor_limit.min(rate_limit).min(authority_limit);
+    Bandwidths {
+        attitude,
+        motor_limit,
+        rate_limit,
+        authority_limit,
+        position: attitude / 5.0,
+    }
+}
+
+/// `|P(0)|^2`: the squared norm of the basis at `X = 0` for 12 inputs (what the adaptation's
+/// loop gain `A |P|^2` starts from).
+fn basis_norm2_at_rest(g: &Gains) -> f64 {
+    g.centers
+        .iter()
+        .map(|c| {
+            let p = crate::math::exp(-12.0 * c * c / (g.sigma * g.sigma));
+            p * p
+        })
+        .sum()
+}
+
+/// Gains for controller `kind` on vehicle `p` with rotors `actuators` at `rate_hz`.
+///
+/// Without actuators (the paper's ideal plant) these are the paper's gains. With them:
+/// attitude bandwidth `w_a` from [`bandwidths`]; IntSMC `k_w = w_a`, `k_n = 2 w_a`, command
+/// filter `2 w_a`; switching terms inertia-normalised (`rho_n` 5 % of the weakest moment
+/// authority, `rho_w = 0.05 w_a`); position `Lambda = w_a / 5`, `K_v = 2 Lambda`; adaptation
+/// `A = Lambda^2 / |P(0)|^2` (the adaptive mode at the position bandwidth),
+/// e-modification `kappa = 0.1 |P(0)|^2 / Lambda` (leakage that vanishes with the error, so
+/// an unknown constant force leaves no steady error), weights bounded so that `|f_hat|`
+/// stays within the thrust margin `(T_max / (m g) - 1) g`, origin-free inputs; the thrust
+/// vector limited to `min(35 deg, acos(1.1 m g / T_max))`. Baselines: backstepping
+/// `K1 = K2 = Lambda`, `lambda = Lambda^2 / 2`; H-infinity `w2 = w_a`, `w3 = w_a^2 / 8` and
+/// `wu^-2 = w_a I_min` (its torques inertia-normalised). SE3 keeps its own inertia-normalised
+/// gains (RotorPy's).
+///
+/// A vehicle whose rotors cannot hold its weight with room to steer (`4 b omega_max^2 <= 1.05
+/// m g`) is refused: no gains fly it.
+pub fn vehicle_gains(
+    kind: ControllerKind,
+    p: &QuadParams,
+    actuators: Option<&Actuators>,
+    rate_hz: f64,
+) -> Result<Gains, CoreError> {
+    let paper = Gains::default();
+    let Some(act) = actuators else {
+        return Ok(paper);
+    };
+    let thrust_max = 4.0 * p.b * act.omega_max * act.omega_max;
+    if thrust_max <= 1.05 * p.m * p.g {
+        return Err(CoreError::OutOfRange {
+            field: "actuators.omega_max",
+            value: act.omega_max,
+            allowed: "high enough for the rotors to lift the vehicle: 4 b omega_max^2 > 1.05 m g",
+        });
+    }
+    if kind == ControllerKind::Se3 {
+        return Ok(paper);
+    }
+    let bw = bandwidths(p, act, rate_hz);
+    let wa = bw.attitude;
+    let lam = bw.position;
+    let moments = moment_authority(p, act);
+    let weakest = moments.iter().fold(f64::INFINITY, |m, v| m.min(*v));
+    let twr = thrust_max / (p.m * p.g);
+    let adapt = lam * lam / basis_norm2_at_rest(&paper);
+    let i_min = p.ixx.min(p.iyy).min(p.izz);
+    let tilt = acos((1.1 / twr).min(1.0)).min(35.0 * core::f64::consts::PI / 180.0);
+    Ok(Gains {
+        lam,
+        kv: 2.0 * lam,
+        adapt,
+        k_w: wa,
+        rho_w: 0.05 * wa,
+        k_n: 2.0 * wa,
+        rho_n: 0.05 * weakest,
+        filter_wn: 2.0 * wa,
+        bs_k1: lam,
+        bs_k2: lam,
+        bs_lambda: 0.5 * lam * lam,
+        hinf_w1: 1.0,
+        hinf_w2: wa,
+        hinf_w3: wa * wa / 8.0,
+        hinf_wu: 1.0 / sqrt(wa * i_min),
+        tilt_max: tilt.max(0.05),
+        adapt_emod: 0.1 * basis_norm2_at_rest(&paper) / lam,
+        w_max: ((twr - 1.0).max(0.1) * p.g) / sqrt(basis_norm2_at_rest(&paper)),
+        network_inputs: NetworkInputs::Errors,
+        accel_ff: 1.0,
+        ..paper
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vehicle::{CRAZYFLIE, HUMMINGBIRD, PAPER, PX4_SIH, X500};
+
+    #[test]
+    fn the_paper_keeps_the_paper_gains() {
+        let g = vehicle_gains(ControllerKind::RbfnnIntSmc, &PAPER.params, None, 1000.0).unwrap();
+        assert_eq!(g, Gains::default());
+        // Rotors that cannot lift the vehicle: refused.
+        let act = CRAZYFLIE.actuators.unwrap();
+        let heavy = QuadParams {
+            m: 0.06,
+            ..CRAZYFLIE.params
+        };
+        let e = vehicle_gains(ControllerKind::RbfnnIntSmc, &heavy, Some(&act), 500.0).unwrap_err();
+        assert_eq!(e.field(), "actuators.omega_max");
+    }
+
+    #[test]
+    fn bandwidths_follow_the_motors_the_rate_and_the_authority() {
+        let b = bandwidths(&CRAZYFLIE.params, &CRAZYFLIE.actuators.unwrap(), 500.0);
+        assert!((b.motor_limit - 0.8 / 0.072).abs() < 1e-12);
+        assert_eq!(b.attitude, b.motor_limit);
+        // The Hummingbird hovers at a third of its top speed: its roll authority at hover
+        // (0.42 N m, 114 rad/s^2) binds before its 5 ms motors; at 250 Hz the rate does.
+        let b = bandwidths(&HUMMINGBIRD.params, &HUMMINGBIRD.actuators.unwrap(), 500.0);
+        assert!((b.attitude - 15.05).abs() < 0.01 && b.attitude == b.authority_limit);
+        let b = bandwidths(&HUMMINGBIRD.params, &HUMMINGBIRD.actuators.unwrap(), 250.0);
+        assert_eq!(b.attitude, 10.0);
+        for v in [CRAZYFLIE, HUMMINGBIRD, PX4_SIH, X500] {
+            let act = v.actuators.unwrap();
+            let b = bandwidths(&v.params, &act, 500.0);
+            assert!(
+                b.attitude <= b.motor_limit && b.attitude <= b.authority_limit,
+                "{}",
+                v.name
+            );
+            let g =
+                vehicle_gains(ControllerKind::RbfnnIntSmc, &v.params, Some(&act), 500.0).unwrap();
+            assert!(
+                g.validate().is_ok() && g.check_rate(500.0, true).is_ok(),
+                "{}",
+                v.name
+            );
+        }
+    }
+
+    #[test]
+    fn moment_authority_is_what_the_rotors_make_at_hover() {
+        let v = HUMMINGBIRD;
+        let act = v.actuators.unwrap();
+        let m = moment_authority(&v.params, &act);
+        // + layout: rotor 1 up by r, rotor 3 down by r, r = min(hi - hover, hover - lo).
+        let hover = v.params.m * v.params.g / (4.0 * v.params.b);
+        let r = hover.min(act.omega_max * act.omega_max - hover);
+        assert!((m[0] - 2.0 * v.params.d * v.params.b * r).abs() < 1e-12);
+    }
+}
