@@ -40,18 +40,23 @@ pub fn run_interruptible<T: Send>(
     abort: &AtomicBool,
     work: impl FnOnce() -> T + Send,
 ) -> PyResult<T> {
+    // Set by the worker just before it wakes the caller: `is_finished` may still be false
+    // then, and waiting on it could cost one more poll period.
+    let done = AtomicBool::new(false);
     thread::scope(|scope| {
         let caller = thread::current();
+        let done = &done;
         let worker = scope.spawn(move || {
             let out = work();
+            done.store(true, Ordering::Release);
             caller.unpark();
             out
         });
         let mut raised = None;
-        while !worker.is_finished() {
+        while !done.load(Ordering::Acquire) {
             // A spurious wake-up only means an early check.
             py.detach(|| thread::park_timeout(POLL));
-            if raised.is_none() && !worker.is_finished() {
+            if raised.is_none() && !done.load(Ordering::Acquire) {
                 if let Err(e) = py.check_signals() {
                     abort.store(true, Ordering::Relaxed);
                     raised = Some(e);
