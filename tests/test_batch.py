@@ -246,12 +246,12 @@ def test_a_sweep_folder_knows_what_it_holds(tmp_path):
     assert manifest["scenario_sha256"] == batch.scenario_hash(BASE) and manifest["record"] == "metrics"
     assert manifest["quadctl_version"] == quadctl.__version__
     refused = [
-        (dict(seed=2), r"seed differ: seed was 1, this call has 2"),
+        (dict(seed=2), r"\(seed differs: seed was 1, this call has 2\)"),
         (dict(chunk_size=2), r"chunk_size was 3, this call has 2"),
         (dict(controller="pd-intsmc"), r"controller was 'rbfnn-intsmc'"),
         (dict(record=10), r"record was 'metrics', this call has 10"),
-        (dict(vary={"params.m": ("uniform", 0.6, 0.95)}), r"vary differ"),
-        (dict(scenario=BASE.replace(params={"m": 0.8})), r"the scenario differ: scenario_sha256 was"),
+        (dict(vary={"params.m": ("uniform", 0.6, 0.95)}), r"vary differs"),
+        (dict(scenario=BASE.replace(params={"m": 0.8})), r"the scenario differs: scenario_sha256 was"),
     ]
     for change, match in refused:
         kwargs = dict(scenario=BASE, n=4, vary=VARY, seed=1, chunk_size=3, out_dir=tmp_path) | change

@@ -500,9 +500,10 @@ def _open_sweep_folder(out: Path, manifest: dict[str, Any]) -> None:
     differ = [k for k in _MANIFEST_KEYS if found.get(k) != manifest[k]]
     if differ:
         detail = "; ".join(f"{k} was {found.get(k)!r}, this call has {manifest[k]!r}" for k in differ)
-        what = "the scenario" if differ == ["scenario_sha256"] else ", ".join(differ)
+        what = ", ".join("the scenario" if k == "scenario_sha256" else k for k in differ)
+        verb = "differs" if len(differ) == 1 else "differ"
         raise ParameterError(
-            f"{out} holds a sweep flown with other settings ({what} differ: {detail}); "
+            f"{out} holds a sweep flown with other settings ({what} {verb}: {detail}); "
             "resume with the same settings, or use another out_dir"
         )
 

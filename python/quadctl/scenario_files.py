@@ -317,7 +317,7 @@ def _read(data: dict[str, Any], source: str, default_name: str) -> Scenario:
     if steps < 1:
         top.fail("duration * rate_hz", f"= {_fmt(duration * rate_hz)} must give at least one control period")
     if steps > Scenario.MAX_SAMPLES:
-        top.fail("duration * rate_hz", f"= {steps} periods is more than {Scenario.MAX_SAMPLES}")
+        top.fail("duration * rate_hz", f"= {_fmt(duration * rate_hz)} periods is more than {Scenario.MAX_SAMPLES}")
     uncertainty = top.boolean("uncertainty", True)
 
     state = top.table("initial_state", _STATE_KEYS, required=True)
