@@ -88,38 +88,38 @@ def bench_flight(quick: bool) -> None:
 def bench_update(quick: bool) -> None:
     print("2. One controller update called from Python (numpy float64 inputs)")
     s = quadctl.scenario("paper-4.1")
-    # A mid-flight sample: the state and the reference 12 s into Example 4.1.
+    # A mid-flight sample: the state and the setpoint 12 s into Example 4.1.
     flight = quadctl.simulate(s)
     k = int(12.0 * s.rate_hz)
     t = float(flight.t[k])
     state = np.ascontiguousarray(flight.state[k], dtype=np.float64)
-    reference = quadctl.sample_reference(s.trajectory, t)
+    setpoint = quadctl.setpoint(s, t)
     number, repeats = (20_000, 5) if quick else (100_000, 15)
-    env: dict[str, object] = {"t": t, "state": state, "reference": reference}
+    env: dict[str, object] = {"t": t, "state": state, "setpoint": setpoint}
     for name in ("rbfnn-intsmc", "bs-nlhinf"):
         c = quadctl.Controller(name, rate_hz=s.rate_hz)
         env["update"] = c.update
         times = []
         for _ in range(repeats):
             c.reset()  # the integrators and weights restart, so no repeat drifts far
-            times += per_call("update(t, state, reference)", env, number, 1)
+            times += per_call("update(t, state, setpoint)", env, number, 1)
         show(f"Controller({name!r}).update", times, 1e6, "us/call")
     c = quadctl.Controller("rbfnn-intsmc", rate_hz=s.rate_hz)
-    env.update(update=c.update, state_list=state.tolist(), reference_list=reference.tolist())
+    env.update(update=c.update, state_list=state.tolist(), setpoint_list=setpoint.tolist())
     show(
         "the same with Python lists as inputs",
-        per_call("update(t, state_list, reference_list)", env, number // 4, repeats),
+        per_call("update(t, state_list, setpoint_list)", env, number // 4, repeats),
         1e6,
         "us/call",
     )
 
-    def noop(t: float, state: object, reference: object) -> None:
+    def noop(t: float, state: object, setpoint: object) -> None:
         return None
 
     env["noop"] = noop
     show(
         "bare no-op Python function, same arguments",
-        per_call("noop(t, state, reference)", env, number, repeats),
+        per_call("noop(t, state, setpoint)", env, number, repeats),
         1e6,
         "us/call",
     )
