@@ -26,6 +26,9 @@ def _run_limited(code: str) -> subprocess.CompletedProcess:
 def test_a_flight_too_large_for_the_memory_limit_is_refused_cleanly():
     """The issue's failure: 20,000 s at 1 kHz, recorded in full, is 7.06 GB of arrays; under a
     3 GiB limit it used to abort the interpreter (exit 134)."""
+    available, _ = memory.available_memory()
+    if available is not None and available < 4e9:
+        pytest.skip("this machine has less than 4 GB free: the address-space limit would not be the tightest")
     out = _run_limited(
         """
         import sys, quadctl

@@ -97,7 +97,7 @@ class BatchResult:
 
     @property
     def failed(self) -> np.ndarray:
-        """Indices of the flights that did not complete (diverged or failed)."""
+        """Indices of the runs that did not complete (diverged, faulted, invalid or error)."""
         return self.table["index"][self.table["status"] != "completed"]
 
     def column(self, name: str) -> np.ndarray:
