@@ -330,6 +330,10 @@ fn every(record_every: Option<i64>) -> PyResult<Option<u64>> {
     }
 }
 
+/// Flights of at most this many RK4 steps (about 25 ms of work) run without the interrupt
+/// machinery.
+const SHORT_FLIGHT_PERIODS: u64 = 50_000;
+
 /// Fly `flight` with `controller`, keeping every `record_every`-th sample (`None`: metrics
 /// only). Returns a dict of arrays, the outcome and the full-rate metrics.
 #[pyfunction]
@@ -346,7 +350,17 @@ pub fn simulate<'py>(
     let every = every(record_every)?;
     let cfg = metrics_config(metrics)?;
     let abort = AtomicBool::new(false);
-    let output = run_interruptible(py, &abort, || job.run(every, cfg, &abort))?;
+    // A short flight returns before a Ctrl-C would need it to stop (the signal is then handled
+    // as soon as it does): it runs on this thread, without a helper thread to spawn.
+    let periods = job
+        .flight
+        .steps()
+        .saturating_mul(job.flight.substeps as u64);
+    let output = if periods <= SHORT_FLIGHT_PERIODS {
+        py.detach(|| job.run(every, cfg, &abort))
+    } else {
+        run_interruptible(py, &abort, || job.run(every, cfg, &abort))?
+    };
     match output {
         Ok(out) => output_dict(py, &job, Ok(out)),
         Err(failure) => Err(failure.into_err()),
