@@ -205,3 +205,28 @@ def test_streaming_metrics_match_the_numpy_definitions_on_the_rotor_plant(layout
     assert streamed.keys() == defined.keys()
     for key, v in defined.items():
         assert streamed[key] == pytest.approx(v, rel=1e-10, abs=1e-14, nan_ok=True), key
+
+
+@pytest.mark.parametrize("controller", ["rbfnn-intsmc", "intbs-nlhinf", "bs-nlhinf"])
+def test_rust_matches_reference_with_every_real_vehicle_feature_on(controller):
+    """The gain rule's gains (thrust vector, e-modification, origin-free inputs, feed-forward),
+    a tight weight bound, and a start far off the reference: the tilt cone, the thrust limits,
+    the yaw cut of the allocation, the anti-windup holds and the projection all act."""
+    s = quadctl.scenario("crazyflie-payload").replace(
+        duration=4.0, initial_state=(2.0, -1.0, 0.3, 0.3, -0.2, 0.5) + (0.0,) * 6
+    )
+    gains = dataclasses.replace(s.vehicle.gains(controller, s.rate_hz), w_max=0.3, adapt=5.0)
+    s = s.replace(gains=gains)
+    rust = quadctl.simulate(s, controller=controller)
+    ref = quadctl.simulate(s, controller=controller, backend="reference")
+    assert rust.status == ref.status == "completed"
+    assert np.abs(rust.state[:, :6] - ref.state[:, :6]).max() < TOLERANCE
+    assert np.abs(rust.rotor_speeds - ref.rotor_speeds).max() < s.actuators.omega_max * TOLERANCE
+    assert np.abs(rust.control - ref.control).max() < 1e3 * TOLERANCE
+    flags = rust.diagnostics["flags"]
+    np.testing.assert_array_equal(flags, ref.diagnostics["flags"])
+    from quadctl.result import FLAG_THRUST_LIMIT, FLAG_YAW_SATURATED
+
+    assert (flags & FLAG_THRUST_LIMIT).any() and (flags & FLAG_YAW_SATURATED).any()
+    if controller == "rbfnn-intsmc":
+        assert rust.diagnostics["w_norm"].max() == pytest.approx(0.3)

@@ -133,12 +133,15 @@ SLOW = {"filter_wn": 80.0}
 
 
 def test_gains_unstable_at_the_rate_are_refused_naming_gain_limit_and_rate():
-    s = S.replace(duration=1.0, rate_hz=100.0, substeps=4)
-    with pytest.raises(quadctl.ParameterError, match=r"gains.filter_wn is too large for rate_hz = 100: .* = 1\.0000 must be below 0\.8284"):
+    s = S.replace(duration=1.0, rate_hz=100.0, substeps=4, disturbances=quadctl.Disturbances())
+    with pytest.raises(
+        quadctl.ParameterError,
+        match=r"gains.filter_wn is too large for rate_hz = 100: .* = 1\.0000 must be below 0\.8284",
+    ):
         quadctl.simulate(s)
     with pytest.raises(quadctl.ParameterError, match=r"gains.k_w is too large for rate_hz = 40: gain \* h = 2\.5"):
         quadctl.Controller("pd-intsmc", rate_hz=40.0, gains=quadctl.Gains(filter_wn=10.0))
-    with pytest.raises(quadctl.ParameterError, match=r"gains.se3_kr is too large for rate_hz = 10"):
+    with pytest.raises(quadctl.ParameterError, match=r"gains.se3_kw is too large for rate_hz = 10: gain \* h = 4\.664"):
         quadctl.Controller("se3", rate_hz=10.0)
 
 

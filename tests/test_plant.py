@@ -68,7 +68,8 @@ def test_rotor_speeds_and_commands_never_leave_their_limits(name, controller):
     for arr in (r.rotor_speeds, r.rotor_commands):
         assert np.all(arr >= a.omega_min) and np.all(arr <= a.omega_max)
     # The shares of time at a limit are those of the recorded commands.
-    np.testing.assert_allclose(r.metrics["rotor_at_max_share"], np.mean(r.rotor_commands >= a.omega_max, axis=0))
+    at_max = r.rotor_commands >= a.omega_max * (1 - quadctl.metrics.AT_LIMIT_TOLERANCE)
+    np.testing.assert_allclose(r.metrics["rotor_at_max_share"], np.mean(at_max, axis=0))
 
 
 @pytest.mark.parametrize("layout", ["+", "x"])

@@ -18,8 +18,8 @@ def flights():
     return real_vehicles.fly_all()
 
 
-def _by_controller(results, name):
-    return next(r for r in results if r.controller == name)
+def _by_controller(results, name, gains="own"):
+    return next(r for r in results if r.controller == name and real_vehicles.gains_label(r) == gains)
 
 
 @pytest.mark.parametrize("scenario", real_vehicles.SCENARIOS)
@@ -38,9 +38,13 @@ def test_se3_tracks_the_nominal_helices_within_3_cm(flights, scenario):
 
 def test_every_controller_flies_every_rotor_scenario(flights):
     for name in real_vehicles.SCENARIOS:
-        assert [r.controller for r in flights[name]] == list(quadctl.CONTROLLERS)
+        flown = [(r.controller, real_vehicles.gains_label(r)) for r in flights[name]]
+        expected = [(c, g) for c in quadctl.CONTROLLERS for g in (("own",) if c == "se3" else ("paper", "rule"))]
+        assert flown == expected
         for r in flights[name]:
             assert r.status in ("completed", "diverged") and len(r.t) > 0
+            if real_vehicles.gains_label(r) == "rule":
+                assert r.completed, (name, r.controller, r.message)
 
 
 def test_committed_report_is_current(flights):

@@ -37,6 +37,10 @@ __all__ = [
 
 Onsets = Mapping[str, float] | Iterable[Any]
 
+AT_LIMIT_TOLERANCE = 1e-9
+"""A rotor command within this share of ``omega_max`` of a speed limit sits at that limit (an
+allocation that fills a rotor's range lands on the limit to within rounding)."""
+
 METRIC_UNITS: dict[str, str] = {
     "pos_rms": "m",
     "pos_rms_total": "m",
@@ -352,8 +356,8 @@ def compute_metrics(
         "rotor_infeasible_share": float(np.mean(negative | over | under)),
         "rotor_negative_share": float(np.mean(negative)),
         "rotor_over_limit_share": float(np.mean(over)),
-        "rotor_at_min_share": _floats(np.mean(commands <= omega_min, axis=0)),
-        "rotor_at_max_share": _floats(np.mean(commands >= omega_max, axis=0)),
+        "rotor_at_min_share": _floats(np.mean(commands <= omega_min + AT_LIMIT_TOLERANCE * omega_max, axis=0)),
+        "rotor_at_max_share": _floats(np.mean(commands >= omega_max - AT_LIMIT_TOLERANCE * omega_max, axis=0)),
     }
     return m
 

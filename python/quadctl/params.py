@@ -131,7 +131,9 @@ class Gains:
                 raise ParameterError(f"Gains.{name} must be >= 0 (0: off, the paper's law), got {value!r}")
             object.__setattr__(self, name, value)
         if not self.tilt_max < 1.5:
-            raise ParameterError(f"Gains.tilt_max must be in [0, 1.5) rad (0: the paper's eq. 25), got {self.tilt_max!r}")
+            raise ParameterError(
+                f"Gains.tilt_max must be in [0, 1.5) rad (0: the paper's eq. 25), got {self.tilt_max!r}"
+            )
         if self.accel_ff > 1.0:
             raise ParameterError(f"Gains.accel_ff must be in [0, 1] (0: the paper's eq. 20), got {self.accel_ff!r}")
         if self.network_inputs not in ("paper", "errors"):

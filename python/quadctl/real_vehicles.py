@@ -1,9 +1,10 @@
 """Every shipped controller on every real-vehicle scenario: the vehicle x scenario x controller
 table and the figures of ``docs/real-vehicles.md`` (``quadctl real-vehicles --out DIR``).
 
-The flights are the scenarios as shipped, with each controller's default gains: the paper's for
-the paper's controllers, RotorPy's inertia-normalised set for ``se3``. What a flight shows is
-reported as it happens, divergence included.
+The paper's four controllers fly twice: with the paper's gains, and with the gain rule's for
+the vehicle (:meth:`quadctl.Vehicle.gains`, docs/controllers.md); ``se3`` flies with its own
+inertia-normalised gains (RotorPy's). What a flight shows is reported as it happens,
+divergence included.
 """
 
 from __future__ import annotations
@@ -30,13 +31,28 @@ SOAK_EVERY = 50
 FIGURE_SCENARIOS = ("crazyflie-helix", "crazyflie-payload", "hummingbird-wind")
 
 
+GAINS = ("paper", "rule")
+"""The two gain sets of the paper's controllers in the table."""
+
+
+def gains_label(r: SimResult) -> str:
+    """``"rule"`` for a flight with the gain rule's gains, ``"paper"`` or ``"own"`` (se3)."""
+    if r.controller == "se3":
+        return "own"
+    return "rule" if r.scenario.gains.tilt_max > 0 else "paper"
+
+
 def fly_all() -> dict[str, list[SimResult]]:
-    """Each real-vehicle scenario flown by every controller."""
+    """Each real-vehicle scenario flown by every controller, the paper's with both gain sets."""
     out = {}
     for name in SCENARIOS:
         scenario = builtin_scenario(name)
         record = SOAK_EVERY if name == SOAK else "full"
-        out[name] = [simulate(scenario, controller=c, record=record) for c in CONTROLLERS]
+        flights = []
+        for c in CONTROLLERS:
+            sets = [scenario.gains] if c == "se3" else [scenario.gains, scenario.vehicle.gains(c, scenario.rate_hz)]
+            flights += [simulate(scenario.replace(gains=g), controller=c, record=record) for g in sets]
+        out[name] = flights
     return out
 
 
@@ -66,6 +82,7 @@ def _row(r: SimResult) -> list[str]:
         s.vehicle_name,
         s.name,
         r.controller,
+        gains_label(r),
         outcome,
         _fmt(m["pos_rms_after_transient_total"], "mm") if r.completed else "-",
         _fmt(m["pos_max_after_transient_total"], "mm") if r.completed else "-",
@@ -84,9 +101,9 @@ def _row(r: SimResult) -> list[str]:
 def report_markdown(flights: dict[str, list[SimResult]], figure_dir: str = "figures") -> str:
     """The table and the figure links."""
     lines = [
-        "| vehicle | scenario | controller | outcome | pos RMS t >= 5 s [mm] | pos max t >= 5 s [mm] "
+        "| vehicle | scenario | controller | gains | outcome | pos RMS t >= 5 s [mm] | pos max t >= 5 s [mm] "
         "| a rotor at max [% of time] | a rotor at min [% of time] | command infeasible [% of time] | note |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in SCENARIOS:
         for r in flights[name]:
@@ -109,7 +126,7 @@ def write_report(out: Path, doc: Path | None = None, progress: bool = True) -> P
     figures.mkdir(parents=True, exist_ok=True)
     flights = fly_all()
     for name in FIGURE_SCENARIOS:
-        results = flights[name]
+        results = [r for r in flights[name] if gains_label(r) != "paper"]
         for what, draw in (("rotor_speeds", plot.rotor_speeds), ("position_errors", plot.position_errors)):
             fig = draw(results)
             fig.savefig(figures / f"{name}_{what}.png", dpi=110)

@@ -9,7 +9,18 @@ import numpy as np
 
 from .scenario import Scenario
 
-__all__ = ["SimResult", "STATE_LABELS", "CONTROL_LABELS", "FLAG_PHI_CLAMP", "FLAG_THETA_CLAMP", "FLAG_THRUST_FLOOR"]
+__all__ = [
+    "SimResult",
+    "STATE_LABELS",
+    "CONTROL_LABELS",
+    "FLAG_PHI_CLAMP",
+    "FLAG_THETA_CLAMP",
+    "FLAG_THRUST_FLOOR",
+    "FLAG_TILT_LIMIT",
+    "FLAG_THRUST_LIMIT",
+    "FLAG_ATTITUDE_SATURATED",
+    "FLAG_YAW_SATURATED",
+]
 
 STATE_LABELS = ("x", "y", "z", "phi", "theta", "psi", "xd", "yd", "zd", "phid", "thetad", "psid")
 CONTROL_LABELS = ("T", "tau1", "tau2", "tau3")
@@ -19,6 +30,14 @@ FLAG_THETA_CLAMP = 2
 """Bit of ``diagnostics['flags']``: the arcsin argument of theta_r (eq. 25) was clamped."""
 FLAG_THRUST_FLOOR = 4
 """Bit of ``diagnostics['flags']``: the commanded thrust was raised to its floor."""
+FLAG_TILT_LIMIT = 8
+"""Bit of ``diagnostics['flags']``: the thrust vector was held to the tilt cone (``Gains.tilt_max``)."""
+FLAG_THRUST_LIMIT = 16
+"""Bit of ``diagnostics['flags']``: the thrust was clamped to what the rotors give."""
+FLAG_ATTITUDE_SATURATED = 32
+"""Bit of ``diagnostics['flags']``: the allocation scaled the roll and pitch moments down."""
+FLAG_YAW_SATURATED = 64
+"""Bit of ``diagnostics['flags']``: the allocation cut the yaw moment."""
 
 
 @dataclass

@@ -105,7 +105,7 @@ def simulate(scenario: Scenario, controller_name: str) -> dict:
     ``"diverged"``, or ``"faulted"`` when the reference became non-finite), ``t_end`` (time of
     the last recorded sample) and ``message`` (empty when completed).
     """
-    controller = make_controller(controller_name, scenario.params, scenario.gains, scenario.rate_hz)
+    controller = make_controller(controller_name, scenario.params, scenario.gains, scenario.rate_hz, scenario.actuators)
     with_uncertainty = scenario.uncertainty
     h = scenario.period
     n_periods = scenario.steps
@@ -178,7 +178,11 @@ def simulate(scenario: Scenario, controller_name: str) -> dict:
             rotor_cmd_rec[k] = speeds
             rotor_speed_rec[k] = speeds
         else:
-            commands = rotor_commands(actuators, u, seen[3:6], scenario.params)
+            allocated = getattr(controller, "actuators", None) is not None
+            if allocated:  # the controller allocated: its rotor commands go to the motors
+                commands = np.clip(controller.rotor_commands, actuators.omega_min, actuators.omega_max).tolist()
+            else:
+                commands = rotor_commands(actuators, u, seen[3:6], scenario.params)
             if actuators.motor_tau == 0.0 or k == 0:
                 omega = np.array(commands)
             rotor_cmd_rec[k] = commands

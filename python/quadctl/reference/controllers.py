@@ -31,7 +31,9 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..params import Gains, QuadParams
-from ..result import FLAG_PHI_CLAMP, FLAG_THETA_CLAMP, FLAG_THRUST_FLOOR
+from ..result import FLAG_PHI_CLAMP, FLAG_THETA_CLAMP, FLAG_THRUST_FLOOR, FLAG_THRUST_LIMIT, FLAG_TILT_LIMIT
+from ..vehicles import Actuators
+from .allocation import allocate
 from .dynamics import coriolis_matrix, mass_matrix
 from .se3 import Se3
 
@@ -40,6 +42,7 @@ __all__ = [
     "sigmoid_derivative",
     "rbf_basis",
     "thrust_and_attitude",
+    "thrust_vector",
     "CommandFilter",
     "CascadeController",
     "RbfnnIntSmc",
@@ -88,16 +91,21 @@ def thrust_and_attitude(
 
     ``T = m a_z / (cos(theta) cos(phi))`` with the measured angles, floored at ``thrust_min``;
     ``u1 = m a_x / T``, ``u2 = m a_y / T``; then eq. (25) with the measured yaw and both arcsin
-    arguments clamped to ``[-1, 1]``.
+    arguments clamped to ``[-1, 1]``. When the thrust is floored, ``u`` is instead the
+    horizontal part of the unit vector along ``[a_x, a_y, max(a_z, T_min / m)]``.
     """
     ax, ay, az = accel
     flags = 0
     thrust = mass * az / (math.cos(theta) * math.cos(phi))
-    if thrust < thrust_min:
+    if not thrust >= thrust_min:
         thrust = thrust_min
         flags |= FLAG_THRUST_FLOOR
-    u1 = mass * ax / thrust
-    u2 = mass * ay / thrust
+        lifted = max(az, thrust_min / mass)
+        norm = math.sqrt(ax * ax + ay * ay + lifted * lifted)
+        u1, u2 = ax / norm, ay / norm
+    else:
+        u1 = mass * ax / thrust
+        u2 = mass * ay / thrust
     spsi, cpsi = math.sin(psi), math.cos(psi)
     arg_phi = u1 * spsi - u2 * cpsi
     if arg_phi > 1.0 or arg_phi < -1.0:
@@ -109,6 +117,39 @@ def thrust_and_attitude(
         arg_theta = max(-1.0, min(1.0, arg_theta))
         flags |= FLAG_THETA_CLAMP
     theta_c = math.asin(arg_theta)
+    return thrust, phi_c, theta_c, flags
+
+
+def thrust_vector(
+    accel: Sequence[float], psi: float, mass: float, thrust_min: float, thrust_max: float, tilt_max: float
+) -> tuple[float, float, float, int]:
+    """The thrust vector with limits (algorithm.md 9.3): the vertical part of ``a`` held in
+    ``[T_min / m, T_max / m]``, the horizontal part in the tilt cone and in what the top
+    thrust leaves (vertical priority); ``T = m |a|``; the attitude whose body z axis is
+    ``a / |a|`` at the measured yaw ``psi``."""
+    ax, ay, az = (float(v) for v in accel)
+    flags = 0
+    a_min, a_max = thrust_min / mass, thrust_max / mass
+    if not az >= a_min:
+        az = a_min
+        flags |= FLAG_THRUST_LIMIT
+    if az > a_max:
+        az = a_max
+        flags |= FLAG_THRUST_LIMIT
+    horizontal = math.hypot(ax, ay)
+    cone = az * math.tan(tilt_max)
+    room = math.sqrt(max(a_max * a_max - az * az, 0.0)) if math.isfinite(a_max) else math.inf
+    allowed = min(cone, room)
+    if horizontal > allowed:
+        ax, ay = ax * allowed / horizontal, ay * allowed / horizontal
+        flags |= FLAG_TILT_LIMIT if cone <= room else FLAG_THRUST_LIMIT
+    norm = math.sqrt(ax * ax + ay * ay + az * az)
+    thrust = max(mass * norm, thrust_min)
+    zx, zy, zz = ax / norm, ay / norm, az / norm
+    # The body z axis of ZYX angles at yaw psi: [cpsi sth cph + spsi sph, spsi sth cph - cpsi sph, cth cph].
+    sin_phi = math.sin(psi) * zx - math.cos(psi) * zy
+    phi_c = math.asin(max(-1.0, min(1.0, sin_phi)))
+    theta_c = math.atan2(math.cos(psi) * zx + math.sin(psi) * zy, zz)
     return thrust, phi_c, theta_c, flags
 
 
@@ -156,11 +197,12 @@ class CascadeController:
 
     name = ""
 
-    def __init__(self, params: QuadParams, gains: Gains, rate_hz: float) -> None:
+    def __init__(self, params: QuadParams, gains: Gains, rate_hz: float, actuators: Actuators | None = None) -> None:
         if not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0):
             raise ParameterError(f"rate_hz must be a finite number > 0, got {rate_hz!r}")
         self.params = params
         self.gains = gains
+        self.actuators = actuators
         self.rate_hz = float(rate_hz)
         self.h = 1.0 / self.rate_hz
         self.thrust_min = gains.thrust_min_ratio * params.m * params.g
@@ -181,6 +223,10 @@ class CascadeController:
         self.phi_c = 0.0
         self.theta_c = 0.0
         self.flags = 0
+        self.rotor_commands = np.zeros(4)
+        # Anti-windup (algorithm.md 9.7): what the previous command could not get.
+        self.hold_position = False
+        self.hold_axes = [False, False, False]
 
     def reset_states(self) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
@@ -203,13 +249,29 @@ class CascadeController:
         r = ref.tolist() if isinstance(ref, np.ndarray) else [float(v) for v in ref]
 
         accel = self.desired_acceleration(s, r)
-        thrust, phi_c, theta_c, flags = thrust_and_attitude(accel, s[3], s[4], s[5], self.params.m, self.thrust_min)
+        g = self.gains
+        if g.tilt_max > 0:
+            act = self.actuators
+            t_max = math.inf if act is None else 4.0 * self.params.b * act.omega_max**2
+            thrust, phi_c, theta_c, flags = thrust_vector(
+                accel, s[5], self.params.m, self.thrust_min, t_max, g.tilt_max
+            )
+        else:
+            thrust, phi_c, theta_c, flags = thrust_and_attitude(accel, s[3], s[4], s[5], self.params.m, self.thrust_min)
         phi_r = self.phi_filter.update(phi_c)
         theta_r = self.theta_filter.update(theta_c)
         eta_r = [phi_r[0], theta_r[0], r[9]]
         eta_r_d = [phi_r[1], theta_r[1], r[10]]
         eta_r_dd = [phi_r[2], theta_r[2], r[11]]
         tau = self.attitude_torque(s, eta_r, eta_r_d, eta_r_dd)
+        control = [thrust, *tau]
+        axes = [False, False, False]
+        if self.actuators is not None:
+            control, commands, more, axes = allocate(self.actuators, self.params, control, s[3:6])
+            flags |= more
+            self.rotor_commands = np.array(commands)
+        self.hold_position = bool(flags & (FLAG_TILT_LIMIT | FLAG_THRUST_LIMIT))
+        self.hold_axes = axes
 
         self.eta_r = np.array(eta_r)
         self.eta_r_d = np.array(eta_r_d)
@@ -217,7 +279,7 @@ class CascadeController:
         self.phi_c = phi_c
         self.theta_c = theta_c
         self.flags = flags
-        return np.array([thrust, tau[0], tau[1], tau[2]])
+        return np.array(control)
 
 
 # --- Proposed controller (section 9) -------------------------------------------------------
@@ -247,10 +309,19 @@ class RbfnnIntSmc(CascadeController):
         gamma = [ed[i] + g.lam * e[i] for i in range(3)]  # eq. (14)
 
         if self.use_nn:
-            x_in = e + ed + r[0:9]  # [e, ed, xi_r, xi_r_d, xi_r_dd]
+            if g.network_inputs == "paper":
+                x_in = e + ed + r[0:9]  # [e, ed, xi_r, xi_r_d, xi_r_dd]
+            else:
+                x_in = e + ed + r[3:9]  # origin-free: [e, ed, xi_r_d, xi_r_dd]
             p = np.array(rbf_basis(x_in, g.centers, g.sigma))  # eq. (18)
             f_hat = self.weights.T @ p  # eq. (17)
-            self.weights = self.weights + self.h * g.adapt * np.outer(p, gamma)  # eq. (21), explicit Euler
+            if not self.hold_position:
+                # eq. (21), explicit Euler, with sigma- and e-modification (algorithm.md 9.2).
+                leak = g.adapt_sigma + g.adapt_emod * math.sqrt(sum(v * v for v in gamma))
+                self.weights = self.weights + self.h * g.adapt * (np.outer(p, gamma) - leak * self.weights)
+                norm = float(np.linalg.norm(self.weights))
+                if g.w_max > 0 and norm > g.w_max:  # projection onto ||W|| <= w_max
+                    self.weights = self.weights * (g.w_max / norm)
             self.f_hat = f_hat
             self.w_norm = float(np.linalg.norm(self.weights))
         else:
@@ -258,11 +329,12 @@ class RbfnnIntSmc(CascadeController):
             self.f_hat = f_hat
             self.w_norm = 0.0
 
-        # eq. (20) read as a desired acceleration: a = g e3 + f_hat + Kv gamma.
+        # eq. (20) read as a desired acceleration: a = g e3 + f_hat + Kv gamma (+ accel_ff xi_r_dd).
+        ff = [g.accel_ff * r[6 + i] for i in range(3)]
         return [
-            f_hat[0] + g.kv * gamma[0],
-            f_hat[1] + g.kv * gamma[1],
-            self.params.g + f_hat[2] + g.kv * gamma[2],
+            f_hat[0] + g.kv * gamma[0] + ff[0],
+            f_hat[1] + g.kv * gamma[1] + ff[1],
+            self.params.g + f_hat[2] + g.kv * gamma[2] + ff[2],
         ]
 
     def attitude_torque(
@@ -281,7 +353,8 @@ class RbfnnIntSmc(CascadeController):
             eta_r_dd[i] + g.k_w * (eta_r_d[i] - eta_d[i]) + g.rho_w * sigmoid_derivative(s_w[i], g.a_w) * s_w_d[i]
             for i in range(3)
         ]
-        self.int_w = [self.int_w[i] + self.h * e_eta[i] for i in range(3)]
+        hold = self.hold_axes
+        self.int_w = [self.int_w[i] + (0.0 if hold[i] else self.h * e_eta[i]) for i in range(3)]
 
         # Inner loop: integral sliding surface (29) and torque (32).
         e_v = [v[i] - eta_d[i] for i in range(3)]
@@ -292,7 +365,7 @@ class RbfnnIntSmc(CascadeController):
         c_etad = c_eta @ np.array(eta_d)
         m_ev = m_eta @ np.array(e_v)
         tau = [m_vd[i] + c_etad[i] + g.rho_n * sigmoid(s_n[i], g.a_n) + g.k_n * m_ev[i] for i in range(3)]
-        self.int_n = [self.int_n[i] + self.h * e_v[i] for i in range(3)]
+        self.int_n = [self.int_n[i] + (0.0 if hold[i] else self.h * e_v[i]) for i in range(3)]
         return tau
 
 
@@ -344,7 +417,7 @@ class _NlHinfAttitude(CascadeController):
         k_i = (w3 / w1) * x
         tau = m_eta @ np.array(eta_r_dd) + c_eta @ np.array(eta_r_d) - m_eta @ (k_d @ ed + k_p @ e + k_i @ z)
 
-        self.int_e = [self.int_e[i] + self.h * e[i] for i in range(3)]
+        self.int_e = [self.int_e[i] + (0.0 if self.hold_axes[i] else self.h * e[i]) for i in range(3)]
         return tau.tolist()
 
 
@@ -388,7 +461,8 @@ class IntBsNlHinf(_NlHinfAttitude):
         e2 = [alpha[i] - s[6 + i] for i in range(3)]
         accel = [r[6 + i] + (1.0 - k1 * k1 + lam) * e1[i] + (k1 + k2) * e2[i] - k1 * lam * chi[i] for i in range(3)]
         accel[2] = accel[2] + self.params.g
-        self.chi = [chi[i] + self.h * e1[i] for i in range(3)]
+        if not self.hold_position:
+            self.chi = [chi[i] + self.h * e1[i] for i in range(3)]
         self.f_hat = np.zeros(3)
         self.w_norm = 0.0
         return accel
@@ -404,11 +478,16 @@ CONTROLLERS: dict[str, type[CascadeController] | type[Se3]] = {
 """The controller names and their classes."""
 
 
-def make_controller(name: str, params: QuadParams, gains: Gains, rate_hz: float) -> CascadeController | Se3:
-    """A fresh (reset) controller by name; an unknown name raises :class:`ParameterError`."""
+def make_controller(
+    name: str, params: QuadParams, gains: Gains, rate_hz: float, actuators: Actuators | None = None
+) -> CascadeController | Se3:
+    """A fresh (reset) controller by name (allocating to ``actuators`` if given); an unknown name
+    raises :class:`ParameterError`."""
     try:
         cls = CONTROLLERS[name]
     except (KeyError, TypeError):
         allowed = ", ".join(repr(n) for n in CONTROLLERS)
         raise ParameterError(f"unknown controller {name!r}; allowed names: {allowed}") from None
-    return cls(params, gains, rate_hz)
+    if cls is Se3:
+        return cls(params, gains, rate_hz)
+    return cls(params, gains, rate_hz, actuators)

@@ -346,8 +346,14 @@ fn fly_checked<C: Controller, R: Recorder>(
         }
         // The flight computer's mixer turns [T, tau] into rotor commands at the attitude it
         // sees; without motor lag (and at the start) the rotors are at their commands.
+        let allocated = controller.diagnostics().rotor_commands;
         let rotors = actuators.map(|a| {
-            let commands = a.commands(&u, &EulerTrig::new(&attitude(&seen)), &flight.params);
+            // A controller that allocates gives its rotor commands; otherwise the flight
+            // computer's mixer makes them from [T, tau].
+            let commands = match allocated {
+                Some(c) => a.clip(&c),
+                None => a.commands(&u, &EulerTrig::new(&attitude(&seen)), &flight.params),
+            };
             if a.motor_tau == 0.0 || k == 0 {
                 x.rotor_speeds = commands;
             }

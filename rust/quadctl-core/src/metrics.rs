@@ -13,6 +13,9 @@ use crate::mixer::Layout;
 use crate::params::QuadParams;
 use crate::plant::rotors::{demanded_squared_speeds, signed_speeds};
 
+/// A rotor command within this share of `omega_max` of a speed limit sits at that limit.
+pub const AT_LIMIT_TOLERANCE: f64 = 1e-9;
+
 /// The parameters of the metrics: steady-state window (s), recovery band on the position
 /// error norm (m), and the end of the initial transient (s).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -352,9 +355,12 @@ impl Recorder for MetricsRecorder {
             Some(r) => r.commands,
             None => signed_speeds(&w),
         };
+        // "At a limit" within 1e-9 of the top speed: an allocation that fills a rotor's range
+        // exactly lands on the limit to within rounding.
+        let tol = AT_LIMIT_TOLERANCE * self.omega_max;
         for (i, &c) in commands.iter().enumerate() {
-            self.at_min[i] += (c <= self.omega_min) as u64;
-            self.at_max[i] += (c >= self.omega_max) as u64;
+            self.at_min[i] += (c <= self.omega_min + tol) as u64;
+            self.at_max[i] += (c >= self.omega_max - tol) as u64;
         }
         for &v in w.iter() {
             if v >= 0.0 && (self.rotor_w_max.is_nan() || v > self.rotor_w_max) {

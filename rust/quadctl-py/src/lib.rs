@@ -271,7 +271,7 @@ impl PyController {
         out.set_item("flags", d.flags)?;
         out.set_item(
             "rotor_commands",
-            PyArray1::from_slice(py, &d.rotor_commands),
+            PyArray1::from_slice(py, &d.rotor_commands.unwrap_or([f64::NAN; 4])),
         )?;
         Ok(out)
     }

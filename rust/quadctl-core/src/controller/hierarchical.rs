@@ -168,7 +168,7 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
             u = out.control;
             flags |= out.flags;
             axes = out.saturated_axes;
-            diag.rotor_commands = out.rotor_commands;
+            diag.rotor_commands = Some(out.rotor_commands);
         }
         self.saturation = Saturation {
             position: flags & (FLAG_TILT_LIMIT | FLAG_THRUST_LIMIT) != 0,

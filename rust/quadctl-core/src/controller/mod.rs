@@ -69,8 +69,8 @@ pub struct Diagnostics {
     /// `FLAG_*` bits.
     pub flags: u8,
     /// Rotor speed commands (rad/s) of a controller that allocates to its vehicle's rotors;
-    /// zeros otherwise.
-    pub rotor_commands: [f64; 4],
+    /// `None` for one that leaves the mixing to the flight computer.
+    pub rotor_commands: Option<[f64; 4]>,
 }
 
 /// The interface every quadctl controller implements.

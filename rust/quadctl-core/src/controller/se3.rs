@@ -180,7 +180,7 @@ impl Controller for Se3 {
             w_norm: 0.0,
             attitude_command: [eta_r[0], eta_r[1]],
             flags: cmd.flags,
-            rotor_commands: [0.0; 4],
+            rotor_commands: None,
         };
         [cmd.thrust, tau[0], tau[1], tau[2]]
     }
