@@ -76,7 +76,9 @@ size_t quadctl_controller_align(void);
  * initialised. */
 int quadctl_controller_init(quadctl_controller *c, const char *name, double rate_hz);
 
-/* The same for the vehicle preset `vehicle` ("paper", ...). */
+/* The same for the vehicle preset `vehicle` ("paper", "crazyflie", "hummingbird", "px4-sih",
+ * "x500"): the gain rule's gains for it (the paper's for "paper"; docs/controllers.md), and the
+ * command allocated to its rotors, so that out[] is a [T, tau] the rotors can make. */
 int quadctl_controller_init_vehicle(quadctl_controller *c, const char *name, const char *vehicle,
                                     double rate_hz);
 

@@ -5,8 +5,9 @@ use core::ffi::{c_char, c_int};
 use core::mem::{align_of, size_of};
 use core::ptr::{addr_of, addr_of_mut};
 
+use quadctl_core::controller::gain_rule;
 use quadctl_core::vehicle;
-use quadctl_core::{AnyController, Controller, ControllerKind, CoreError, Gains, RefSample, State};
+use quadctl_core::{AnyController, Controller, ControllerKind, CoreError, RefSample, State};
 
 use crate::codes::*;
 use crate::names;
@@ -146,7 +147,8 @@ pub unsafe extern "C" fn quadctl_controller_init(
 /// `int quadctl_controller_init_vehicle(quadctl_controller *c, const char *name,
 /// const char *vehicle, double rate_hz)`: build controller `name` (`rbfnn-intsmc`,
 /// `pd-intsmc`, `bs-nlhinf`, `intbs-nlhinf`, ...: `ControllerKind::from_name`) for the vehicle
-/// preset `vehicle` (`quadctl_core::vehicle::preset`) with the paper's gains, running at
+/// preset `vehicle` (`quadctl_core::vehicle::preset`) with the gain rule's gains for it (the
+/// paper's for `paper`; docs/controllers.md), allocating to its rotors, running at
 /// `rate_hz`, in the storage `c`. Re-initialising an initialised controller replaces it. On
 /// any error `c` is left not initialised.
 ///
@@ -199,7 +201,13 @@ unsafe fn init(
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return QUADCTL_ERR_BAD_RATE;
     }
-    match AnyController::new(kind, &v.params, &Gains::default(), rate_hz) {
+    // The gain rule for the vehicle (the paper's gains for the paper's vehicle), and the
+    // vehicle's rotors for the allocation, as `quadctl.Controller(name, vehicle=...)` does.
+    let gains = match gain_rule::vehicle_gains(kind, &v.params, v.actuators.as_ref(), rate_hz) {
+        Ok(g) => g,
+        Err(e) => return config_error(&e),
+    };
+    match AnyController::for_vehicle(kind, &v.params, v.actuators, &gains, rate_hz) {
         Ok(controller) => {
             // SAFETY: `s` is aligned, writable storage large enough for a Slot.
             unsafe {
@@ -343,7 +351,7 @@ pub unsafe extern "C" fn quadctl_controller_diagnostics(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use quadctl_core::QuadParams;
+    use quadctl_core::{Gains, QuadParams};
 
     /// Caller-owned storage, as a C program would declare it.
     #[repr(C, align(8))]
@@ -456,6 +464,33 @@ mod tests {
             assert_eq!(
                 update(a.ptr(), k).unwrap().map(f64::to_bits),
                 update(b.ptr(), k).unwrap().map(f64::to_bits)
+            );
+        }
+    }
+
+    #[test]
+    fn a_real_vehicle_gets_the_gain_rule_and_its_rotors() {
+        let mut s = Storage::new();
+        let code = unsafe {
+            quadctl_controller_init_vehicle(
+                s.ptr(),
+                c"rbfnn-intsmc".as_ptr(),
+                c"crazyflie".as_ptr(),
+                500.0,
+            )
+        };
+        assert_eq!(code, QUADCTL_OK);
+        let v = vehicle::preset("crazyflie").unwrap();
+        let kind = ControllerKind::RbfnnIntSmc;
+        let gains = gain_rule::vehicle_gains(kind, &v.params, v.actuators.as_ref(), 500.0).unwrap();
+        let mut core =
+            AnyController::for_vehicle(kind, &v.params, v.actuators, &gains, 500.0).unwrap();
+        for k in 0..100 {
+            let (x, r) = inputs(k);
+            let theirs = core.update(k as f64 * 2e-3, &State::from(x), &RefSample::from_array(&r));
+            assert_eq!(
+                update(s.ptr(), k).unwrap().map(f64::to_bits),
+                theirs.map(f64::to_bits)
             );
         }
     }
