@@ -10,6 +10,10 @@
    next to a bare no-op Python call.
 3. A batch of paper-4.1 flights, metrics only, with `quadctl.batch.simulate(..., workers=1)`
    and with all cores: throughput and the speed-up.
+4. A controller written in Python in the core's loop (docs/own-controller.md): the time per
+   control period of a flight with a trivial Python controller (it returns a constant hover
+   command) next to the same flight with the Rust `rbfnn-intsmc`, and the difference, the
+   per-period overhead of calling into Python (GIL, two numpy arrays in, 4 numbers out).
 
 Every figure is the median of several repeats, with the minimum beside it.
 """
@@ -142,6 +146,46 @@ def bench_batch(quick: bool) -> None:
         print(f"  {f'speed-up, {cores} workers over 1':<44} {throughput[cores] / throughput[1]:10.2f} x")
 
 
+class Hover:
+    """The trivial Python controller of section 4: a constant hover command."""
+
+    def __init__(self, scenario: quadctl.Scenario) -> None:
+        p = scenario.params
+        self.u = np.array([p.m * p.g, 0.0, 0.0, 0.0])
+
+    def update(self, t: float, state: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
+        return self.u
+
+
+def bench_python_controller(quick: bool) -> None:
+    print("4. A controller written in Python in the loop, per control period (10 s at 1 kHz, metrics only)")
+    s = quadctl.scenario("paper-4.1").replace(duration=10.0, disturbances=quadctl.Disturbances(), uncertainty=False)
+    periods = s.steps
+    quadctl.simulate(s, controller=Hover, record="metrics")  # warm-up
+    repeats = 5 if quick else 15
+    rust = show(
+        "Rust rbfnn-intsmc",
+        repeat(lambda: quadctl.simulate(s, record="metrics"), repeats),
+        1e6 / periods,
+        "us/period",
+    )
+    python = show(
+        "trivial Python controller (class Hover)",
+        repeat(lambda: quadctl.simulate(s, controller=Hover, record="metrics"), repeats),
+        1e6 / periods,
+        "us/period",
+    )
+    assert quadctl.simulate(s, controller=Hover, record="metrics").completed
+    print(f"  {'Python - Rust (medians): overhead per period':<44} {python - rust:10.3f} us")
+    env: dict[str, object] = {"update": Hover(s).update, "t": 0.5, "state": np.zeros(12), "setpoint": np.zeros(12)}
+    show(
+        "Hover.update called from Python, alone",
+        per_call("update(t, state, setpoint)", env, 100_000, repeats),
+        1e6,
+        "us/call",
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats and a smaller batch")
@@ -152,6 +196,7 @@ def main() -> None:
     bench_flight(args.quick)
     bench_update(args.quick)
     bench_batch(args.quick)
+    bench_python_controller(args.quick)
 
 
 if __name__ == "__main__":

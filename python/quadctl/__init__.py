@@ -7,6 +7,8 @@ Start with::
     import quadctl
     result = quadctl.simulate(quadctl.scenario("paper-4.1"), controller="rbfnn-intsmc")
     print(result.metrics["pos_rms_total"])
+
+``controller=`` also takes a controller of your own written in Python (docs/own-controller.md).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from ._core import __version__
 from .controller import Controller
 from .errors import InternalError, ParameterError, QuadctlError, ScenarioError
 from .params import Gains, QuadParams
+from .python_controllers import ControllerOutputError, ControllerProtocol
 from .result import SimResult
 from .scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Sensors, Waypoints, Wind
 from .scenario_files import builtin_scenario as scenario
@@ -32,6 +35,8 @@ __all__ = [
     "BACKENDS",
     "CONTROLLERS",
     "Controller",
+    "ControllerOutputError",
+    "ControllerProtocol",
     "Disturbances",
     "Gains",
     "Harmonic",

@@ -33,7 +33,7 @@ from .errors import ParameterError
 from .memory import STATE_BYTES_PER_SAMPLE, bytes_per_flight, check_recording, recorded_bytes
 from .result import SimResult
 from .scenario import CHANNELS, Scenario
-from .simulate import check_controller, record_every, result_from_core
+from .simulate import record_every, result_from_core
 
 if TYPE_CHECKING:  # imported where used, to keep `import quadctl` light
     import concurrent.futures
@@ -178,16 +178,20 @@ def _default_workers(workers: int | None) -> int:
 
 
 def _fly_chunk(
-    scenarios: Sequence[Scenario], controllers: Sequence[str], every: int | None, workers: int
+    scenarios: Sequence[Scenario], controllers: Sequence[Any], every: int | None, workers: int, pool: Any = None
 ) -> list[dict[str, Any]]:
+    if not all(isinstance(c, str) for c in controllers):  # Python controllers (docs/own-controller.md)
+        from .python_controllers import fly_mixed
+
+        return fly_mixed(scenarios, controllers, every, workers, pool)
     jobs = [(flight_config(s), gains_config(s.gains), c) for s, c in zip(scenarios, controllers, strict=True)]
     return _core.simulate_batch(jobs, every, workers)
 
 
-def _row(index: int, controller: str, raw: dict[str, Any]) -> dict[str, Any]:
+def _row(index: int, controller: Any, raw: dict[str, Any]) -> dict[str, Any]:
     row: dict[str, Any] = {
         "index": index,
-        "controller": controller,
+        "controller": _label(controller),
         "status": raw["status"],
         "t_end": float(raw["t_end"]),
         "message": raw["message"],
@@ -206,9 +210,40 @@ def _progress_bar(total: int, enabled: bool | None):
     return tqdm(total=total, unit="flight", desc="quadctl", smoothing=0.1)
 
 
+def _label(controller: Any) -> str:
+    if isinstance(controller, str):
+        return controller
+    from .python_controllers import controller_label
+
+    return controller_label(controller)
+
+
+def _check_controllers(controller: Any, n: int) -> list[Any]:
+    """One checked controller per flight: built-in names, Python controllers or factories."""
+    from .python_controllers import check_any_controller, is_python_controller
+
+    if isinstance(controller, str) or is_python_controller(controller):
+        return [check_any_controller(controller)] * n
+    controllers = [check_any_controller(c) for c in controller]
+    if len(controllers) != n:
+        raise ParameterError(f"controller: {len(controllers)} names for {n} scenarios")
+    return controllers
+
+
+def _pool(controllers: Sequence[Any], workers: int, flights: int) -> Any:
+    """Worker processes for the Python controllers among ``controllers`` (a null context without)."""
+    if all(isinstance(c, str) for c in controllers):
+        import contextlib
+
+        return contextlib.nullcontext()
+    from .python_controllers import python_pool
+
+    return python_pool(controllers, workers, flights)
+
+
 def simulate(
     scenarios: Iterable[Scenario],
-    controller: str | Sequence[str] = "rbfnn-intsmc",
+    controller: str | Sequence[str] | Any = "rbfnn-intsmc",
     workers: int | None = None,
     record: str | int = "metrics",
     progress: bool | None = None,
@@ -217,17 +252,17 @@ def simulate(
     """Fly every scenario (with ``controller``, or one controller per scenario) on ``workers``
     threads (default: all cores). ``record`` as for :func:`quadctl.simulate`; the default keeps
     metrics only. A progress bar shows for batches of 200 flights or more (``progress=``
-    forces it on or off). A flight that diverges or fails is reported in its row."""
+    forces it on or off). A flight that diverges or fails is reported in its row.
+
+    ``controller`` may also be a controller written in Python, or a factory of one
+    (docs/own-controller.md), or a list mixing them with names: the Python controllers fly in
+    ``workers`` worker processes (each flight is independent, so the results are bit-identical
+    to a single-process run), the built-in ones on ``workers`` threads."""
     scenarios = list(scenarios)
     for i, s in enumerate(scenarios):
         if not isinstance(s, Scenario):
             raise ParameterError(f"scenarios[{i}] must be a quadctl.Scenario, got {type(s).__name__}")
-    if isinstance(controller, str):
-        controllers = [check_controller(controller)] * len(scenarios)
-    else:
-        controllers = [check_controller(c) for c in controller]
-        if len(controllers) != len(scenarios):
-            raise ParameterError(f"controller: {len(controllers)} names for {len(scenarios)} scenarios")
+    controllers = _check_controllers(controller, len(scenarios))
     every = record_every(record)
     workers = _default_workers(workers)
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
@@ -239,26 +274,27 @@ def simulate(
     bar = _progress_bar(len(scenarios), progress)
     rows, results = [], [] if every is not None else None
     try:
-        for start in range(0, len(scenarios), chunk_size):
-            part = slice(start, start + chunk_size)
-            raws = _fly_chunk(scenarios[part], controllers[part], every, workers)
-            for j, raw in enumerate(raws):
-                i = start + j
-                rows.append(_row(i, controllers[i], raw))
-                if results is not None:
-                    results.append(_result(scenarios[i], controllers[i], raw))
-            if bar is not None:
-                bar.update(len(raws))
+        with _pool(controllers, workers, len(scenarios)) as pool:
+            for start in range(0, len(scenarios), chunk_size):
+                part = slice(start, start + chunk_size)
+                raws = _fly_chunk(scenarios[part], controllers[part], every, workers, pool)
+                for j, raw in enumerate(raws):
+                    i = start + j
+                    rows.append(_row(i, controllers[i], raw))
+                    if results is not None:
+                        results.append(_result(scenarios[i], controllers[i], raw))
+                if bar is not None:
+                    bar.update(len(raws))
     finally:
         if bar is not None:
             bar.close()
     return BatchResult(table=_table(rows), results=results)
 
 
-def _result(scenario: Scenario, controller: str, raw: dict[str, Any]) -> SimResult:
-    if "metrics" not in raw:  # a flight that gave no output ("error", "invalid")
+def _result(scenario: Scenario, controller: Any, raw: dict[str, Any]) -> SimResult:
+    if "metrics" not in raw:  # a flight that gave no output ("error", "invalid", "failed")
         raw = dict(raw, metrics={})
-    return result_from_core(scenario, controller, raw)
+    return result_from_core(scenario, _label(controller), raw)
 
 
 # --- Monte Carlo -------------------------------------------------------------------------
@@ -405,9 +441,10 @@ def _mc_chunk(
     vary: Mapping[str, Any],
     seed: int,
     indices: Sequence[int],
-    controller: str,
+    controller: Any,
     every: int | None,
     workers: int,
+    pool: Any = None,
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Fly runs ``indices`` of a sweep; returns their table rows and raw outputs. A run whose
     draw the scenario rejects is not flown: its row has status ``"invalid"`` and the reason. A
@@ -422,7 +459,7 @@ def _mc_chunk(
         except InvalidDraw as e:
             raws.append({"status": "invalid", "t_end": math.nan, "message": str(e)})
     if flown:
-        outputs = _fly_chunk([s for s, _ in flown], [controller] * len(flown), every, workers)
+        outputs = _fly_chunk([s for s, _ in flown], [controller] * len(flown), every, workers, pool)
         for (_, slot), raw in zip(flown, outputs, strict=True):
             raws[slot] = raw
     rows = []
@@ -481,14 +518,16 @@ def _describe_spec(spec: Any) -> Any:
 
 
 def _manifest(
-    scenario: Scenario, vary: Mapping[str, Any], seed: int, controller: str, chunk_size: int, record: str | int
+    scenario: Scenario, vary: Mapping[str, Any], seed: int, controller: Any, chunk_size: int, record: str | int
 ) -> dict[str, Any]:
+    from .python_controllers import describe_controller
+
     doc = {
         "quadctl_version": _core.__version__,
         "scenario_sha256": scenario_hash(scenario),
         "vary": {name: _describe_spec(vary[name]) for name in sorted(vary)},
         "seed": int(seed),
-        "controller": controller,
+        "controller": describe_controller(controller),
         "chunk_size": int(chunk_size),
         "record": record if isinstance(record, str) else int(record),
     }
@@ -532,7 +571,7 @@ def monte_carlo(
     seed: int = 0,
     workers: int | None = None,
     executor: concurrent.futures.Executor | None = None,
-    controller: str = "rbfnn-intsmc",
+    controller: Any = "rbfnn-intsmc",
     record: str | int = "metrics",
     out_dir: str | os.PathLike[str] | None = None,
     chunk_size: int = 256,
@@ -556,13 +595,19 @@ def monte_carlo(
     results (the default) can always be resumed; recorded trajectories are kept only for chunks
     flown in this call. Ctrl-C raises ``KeyboardInterrupt`` within about 0.1 s (the finished
     chunks stay on disk).
+
+    ``controller`` may be a controller written in Python or a factory of one
+    (docs/own-controller.md): its flights run in ``workers`` worker processes, or as the
+    executor's tasks, and the manifest names it by its module and qualified name.
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError(f"scenario must be a quadctl.Scenario, got {type(scenario).__name__}")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ParameterError(f"n must be an integer >= 1, got {n!r}")
     vary = dict(vary or {})
-    controller = check_controller(controller)
+    from .python_controllers import check_any_controller
+
+    controller = check_any_controller(controller)
     every = record_every(record)
     _check_run(0, seed)
     _check_vary(scenario, vary, seed)
@@ -608,8 +653,9 @@ def monte_carlo(
 
     try:
         if executor is None:
-            for start in todo:
-                finished(start, *_mc_chunk(scenario, vary, seed, indices(start), controller, every, workers))
+            with _pool([controller], workers, int(n)) as pool:
+                for start in todo:
+                    finished(start, *_mc_chunk(scenario, vary, seed, indices(start), controller, every, workers, pool))
         else:
             futures = {
                 executor.submit(_mc_chunk, scenario, vary, seed, indices(start), controller, every, 1): start

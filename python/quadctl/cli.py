@@ -32,20 +32,39 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results = []
-    for controller in args.controller:
+    for name in args.controller:
+        controller = _controller(name)
         r = simulate(scenario, controller=controller, backend=args.backend)
-        stem = f"{scenario.name}_{controller}"
+        stem = f"{scenario.name}_{r.controller}"
         save_arrays(r, out / f"{stem}.npz")
         save_metrics(r, out / f"{stem}.json")
         if args.csv:
             save_csv(r, out / f"{stem}.csv")
         if not r.completed:
-            print(f"{controller}: {r.status} - {r.message}", file=sys.stderr)
+            print(f"{r.controller}: {r.status} - {r.message}", file=sys.stderr)
         results.append(r)
     figures = plot.save_figures(results, out, prefix=f"{scenario.name}")
     print(metrics_table(results))
     print(f"\nwrote {(3 if args.csv else 2) * len(results)} data files and {len(figures)} figures to {out}")
     return 0
+
+
+def _controller(name: str) -> object:
+    """A built-in controller's name, or the class, factory or object that ``module:Class`` names."""
+    if ":" not in name:
+        return name
+    from .python_controllers import load_controller
+
+    return load_controller(name)
+
+
+def _controller_arg(name: str) -> str:
+    """``--controller``: a built-in name or ``module:Class`` / ``file.py:Class`` (loaded later)."""
+    if name in CONTROLLERS or ":" in name:
+        return name
+    raise argparse.ArgumentTypeError(
+        f"invalid choice: {name!r} (choose from {', '.join(CONTROLLERS)}, or give module:Class for your own)"
+    )
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
@@ -85,8 +104,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--controller",
         action="append",
-        choices=CONTROLLERS,
-        help="controller to fly (repeat to compare; default rbfnn-intsmc)",
+        type=_controller_arg,
+        metavar="NAME|module:Class",
+        help=f"controller to fly: {', '.join(CONTROLLERS)}, or your own as module:Class or file.py:Class "
+        "(docs/own-controller.md); repeat to compare; default rbfnn-intsmc",
     )
     run.add_argument("--backend", choices=BACKENDS, default="rust")
     run.add_argument("--out", default="out", help="output folder (default ./out)")
@@ -112,7 +133,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("scenario", help="a shipped scenario name or a .toml file")
     sw.add_argument("--n", type=int, required=True, help="number of flights")
     sw.add_argument("--workers", type=int, default=None, help="threads (default: all cores)")
-    sw.add_argument("--controller", action="append", choices=CONTROLLERS)
+    sw.add_argument(
+        "--controller",
+        action="append",
+        type=_controller_arg,
+        metavar="NAME|module:Class",
+        help="controller to sweep (repeat to compare), as for 'quadctl run'",
+    )
     sw.add_argument("--seed", type=int, default=0)
     sw.add_argument("--vary", action="append", default=[], help="NAME=SPEC, e.g. params.m=uniform:0.6:0.9")
     sw.add_argument("--out", default="sweep", help="output folder (default ./sweep)")

@@ -58,9 +58,10 @@ class SimResult:
     negative (no real rotor makes it).
     ``status`` is ``"completed"``; ``"diverged"`` (the state left the flight envelope, or the
     control became non-finite); ``"faulted"`` (the controller's input became non-finite, or its
-    update would have left a non-finite internal state); in a batch also ``"invalid"`` (the
-    configuration or a drawn value was rejected; nothing flew) or ``"error"`` (a failure inside
-    the core). ``t_end`` is the time of the last recorded sample; ``message`` says why a flight
+    update would have left a non-finite internal state); ``"failed"`` (a controller written in
+    Python raised, or returned something other than 4 finite numbers: docs/own-controller.md);
+    in a batch also ``"invalid"`` (the configuration or a drawn value was rejected; nothing
+    flew) or ``"error"`` (a failure inside the core). ``t_end`` is the time of the last recorded sample; ``message`` says why a flight
     stopped early. ``metrics`` are computed over the full-rate flight (see docs/metrics.md).
 
     ``reference`` has the state's layout; what :meth:`quadctl.Controller.update` takes is a

@@ -63,6 +63,10 @@ def simulate(
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError(f"scenario must be a quadctl.Scenario, got {type(scenario).__name__}")
+    if not isinstance(controller, str):  # a controller written in Python (docs/own-controller.md)
+        from .python_controllers import check_any_controller, simulate_python
+
+        return simulate_python(scenario, check_any_controller(controller), backend, record)
     controller = check_controller(controller)
     if backend not in BACKENDS:
         raise ParameterError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")

@@ -57,8 +57,14 @@ def run_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results = {}
-    for controller in args.controller or ["rbfnn-intsmc"]:
-        chunks = out / "chunks" / controller
+    for name in args.controller or ["rbfnn-intsmc"]:
+        controller: object = name
+        if ":" in name:  # your own controller, module:Class (docs/own-controller.md)
+            from .python_controllers import controller_label, load_controller
+
+            controller = load_controller(name)
+            name = controller_label(controller)
+        chunks = out / "chunks" / name
         try:
             r = batch.monte_carlo(
                 scenario,
@@ -78,10 +84,10 @@ def run_sweep(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 128 + signal.SIGINT  # what a shell reports after Ctrl-C
-        r.to_csv(out / f"{scenario.name}_{controller}.csv")
-        results[controller] = r
+        r.to_csv(out / f"{scenario.name}_{name}.csv")
+        results[name] = r
         failed = len(r.failed)
-        print(f"\n{controller}: {len(r)} flights, {failed} did not complete")
+        print(f"\n{name}: {len(r)} flights, {failed} did not complete")
         for key in SUMMARY_METRICS:
             print("  " + _summary(r.table, key))
         if failed:

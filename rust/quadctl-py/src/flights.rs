@@ -9,7 +9,7 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use quadctl_core::closed_loop::{fly, Discard, Outcome, Status, Violation};
-use quadctl_core::controller::{AnyController, ControllerKind};
+use quadctl_core::controller::{AnyController, Controller, ControllerKind};
 use quadctl_core::metrics::{ErrorSummary, FlightMetrics, MetricsConfig, MetricsRecorder};
 use quadctl_core::recording::TrajectoryRecorder;
 use quadctl_core::{Flight, Gains};
@@ -69,7 +69,7 @@ pub fn describe(out: &Outcome) -> String {
 }
 
 /// Why a flight gave no output.
-pub enum Failure {
+pub(crate) enum Failure {
     /// The core refused the configuration (status `"invalid"`).
     Invalid(String),
     /// The recorded arrays could not be reserved.
@@ -97,7 +97,7 @@ impl Failure {
     }
 
     /// The exception `quadctl.simulate` raises for it.
-    fn into_err(self) -> PyErr {
+    pub(crate) fn into_err(self) -> PyErr {
         match self {
             Failure::Invalid(m) | Failure::Memory(m) => parameter_error(m),
             Failure::Interrupted => internal_error("interrupted without a signal"),
@@ -114,8 +114,8 @@ pub struct Job {
 }
 
 /// What a flight returns: its outcome, its metrics and, unless metrics only, its samples.
-pub struct FlightOutput {
-    outcome: Outcome,
+pub(crate) struct FlightOutput {
+    pub(crate) outcome: Outcome,
     metrics: FlightMetrics,
     recording: Option<TrajectoryRecorder>,
 }
@@ -168,32 +168,47 @@ impl Job {
                 self.flight.rate_hz,
             )
             .map_err(invalid)?;
-            let mut metrics = MetricsRecorder::new(&self.flight, cfg);
-            let stop = StopOnAbort(abort);
-            let (outcome, recording) = match every {
-                Some(k) => {
-                    let samples = TrajectoryRecorder::try_new(&self.flight, k)
-                        .map_err(|e| Failure::Memory(memory_message(&e.to_string())))?;
-                    let mut rec = (samples, (metrics, stop));
-                    let out = fly(&self.flight, &mut c, &mut rec).map_err(invalid)?;
-                    metrics = rec.1 .0;
-                    (out, Some(rec.0))
-                }
-                None => {
-                    let mut rec = (Discard, (metrics, stop));
-                    let out = fly(&self.flight, &mut c, &mut rec).map_err(invalid)?;
-                    metrics = rec.1 .0;
-                    (out, None)
-                }
-            };
-            Ok(FlightOutput {
-                outcome,
-                metrics: metrics.finish(),
-                recording,
-            })
+            fly_recorded(&self.flight, &mut c, every, cfg, abort)
         })
         .map_err(Failure::Internal)?
     }
+}
+
+/// Fly `flight` with `controller`, keeping every `every`-th sample (`None`: metrics only) and
+/// the full-rate metrics; the flight stops early once `abort` is set. Any controller: the
+/// shipped ones and a Python object (`crate::python_controller`) fly through the same loop,
+/// recorders and metrics.
+pub(crate) fn fly_recorded<C: Controller>(
+    flight: &Flight,
+    controller: &mut C,
+    every: Option<u64>,
+    cfg: MetricsConfig,
+    abort: &AtomicBool,
+) -> Result<FlightOutput, Failure> {
+    let invalid = |e: quadctl_core::CoreError| Failure::Invalid(e.to_string());
+    let mut metrics = MetricsRecorder::new(flight, cfg);
+    let stop = StopOnAbort(abort);
+    let (outcome, recording) = match every {
+        Some(k) => {
+            let samples = TrajectoryRecorder::try_new(flight, k)
+                .map_err(|e| Failure::Memory(memory_message(&e.to_string())))?;
+            let mut rec = (samples, (metrics, stop));
+            let out = fly(flight, controller, &mut rec).map_err(invalid)?;
+            metrics = rec.1 .0;
+            (out, Some(rec.0))
+        }
+        None => {
+            let mut rec = (Discard, (metrics, stop));
+            let out = fly(flight, controller, &mut rec).map_err(invalid)?;
+            metrics = rec.1 .0;
+            (out, None)
+        }
+    };
+    Ok(FlightOutput {
+        outcome,
+        metrics: metrics.finish(),
+        recording,
+    })
 }
 
 fn memory_message(what: &str) -> String {
@@ -269,9 +284,9 @@ fn metrics_dict<'py>(
 }
 
 /// The flight as the dictionary `quadctl.simulate` expects.
-fn output_dict<'py>(
+pub(crate) fn output_dict<'py>(
     py: Python<'py>,
-    job: &Job,
+    flight: &Flight,
     result: Result<FlightOutput, Failure>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let out = match result {
@@ -303,7 +318,7 @@ fn output_dict<'py>(
     d.set_item("t_end", out.outcome.t_end)?;
     d.set_item("samples", out.outcome.samples)?;
     d.set_item("message", describe(&out.outcome))?;
-    d.set_item("metrics", metrics_dict(py, &out.metrics, &job.flight)?)?;
+    d.set_item("metrics", metrics_dict(py, &out.metrics, flight)?)?;
     Ok(d)
 }
 
@@ -316,7 +331,7 @@ fn failure_dict<'py>(py: Python<'py>, failure: &Failure) -> PyResult<Bound<'py, 
     Ok(d)
 }
 
-fn metrics_config(cfg: Option<&Bound<'_, PyDict>>) -> PyResult<MetricsConfig> {
+pub(crate) fn metrics_config(cfg: Option<&Bound<'_, PyDict>>) -> PyResult<MetricsConfig> {
     let Some(cfg) = cfg else {
         return Ok(MetricsConfig::default());
     };
@@ -334,7 +349,7 @@ fn metrics_config(cfg: Option<&Bound<'_, PyDict>>) -> PyResult<MetricsConfig> {
     Ok(cfg)
 }
 
-fn every(record_every: Option<i64>) -> PyResult<Option<u64>> {
+pub(crate) fn every(record_every: Option<i64>) -> PyResult<Option<u64>> {
     match record_every {
         None => Ok(None),
         Some(k) if k >= 1 => Ok(Some(k as u64)),
@@ -376,7 +391,7 @@ pub fn simulate<'py>(
         run_interruptible(py, &abort, || job.run(every, cfg, &abort))?
     };
     match output {
-        Ok(out) => output_dict(py, &job, Ok(out)),
+        Ok(out) => output_dict(py, &job.flight, Ok(out)),
         Err(failure) => Err(failure.into_err()),
     }
 }
@@ -442,7 +457,7 @@ pub fn simulate_batch<'py>(
     for (job, result) in parsed.iter().zip(results) {
         out.append(match (result, job) {
             (Err(failure), _) => failure_dict(py, &failure)?,
-            (Ok(output), Ok(job)) => output_dict(py, job, Ok(output))?,
+            (Ok(output), Ok(job)) => output_dict(py, &job.flight, Ok(output))?,
             (Ok(_), Err(message)) => failure_dict(py, &Failure::Invalid(message.clone()))?,
         })?;
     }

@@ -8,6 +8,7 @@ mod convert;
 mod errors;
 mod flights;
 mod interrupt;
+mod python_controller;
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
@@ -483,6 +484,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_debug_panic, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(python_controller::simulate_python, m)?)?;
     m.add_class::<PyController>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
