@@ -61,8 +61,9 @@ class SimResult:
     update would have left a non-finite internal state); ``"failed"`` (a controller written in
     Python raised, or returned something other than 4 finite numbers: docs/own-controller.md);
     in a batch also ``"invalid"`` (the configuration or a drawn value was rejected; nothing
-    flew) or ``"error"`` (a failure inside the core). ``t_end`` is the time of the last recorded sample; ``message`` says why a flight
-    stopped early. ``metrics`` are computed over the full-rate flight (see docs/metrics.md).
+    flew) or ``"error"`` (a failure inside the core). ``t_end`` is the time of the last recorded
+    sample; ``message`` says why a flight stopped early. ``metrics`` are computed over the
+    full-rate flight (see docs/metrics.md).
 
     ``reference`` has the state's layout; what :meth:`quadctl.Controller.update` takes is a
     *setpoint* ``[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]``: :meth:`setpoint` gives the

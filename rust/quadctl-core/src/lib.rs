@@ -17,6 +17,7 @@ pub mod closed_loop;
 pub mod controller;
 pub mod disturbance;
 pub mod dynamics;
+pub mod episode;
 pub mod error;
 pub mod fixed_rate;
 pub mod integrator;

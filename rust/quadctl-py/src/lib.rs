@@ -5,6 +5,7 @@
 //! classes of `quadctl.errors`. Whole flights run in Rust; Python is called once per flight.
 
 mod convert;
+mod episodes;
 mod errors;
 mod flights;
 mod interrupt;
@@ -486,6 +487,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(flights::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(python_controller::simulate_python, m)?)?;
     m.add_class::<PyController>()?;
+    m.add_class::<episodes::PyEpisodes>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,394 @@
+"""The environments of :mod:`quadctl.gym`: configuration, the single environment and the vector
+environment, all over ``quadctl._core.Episodes`` (``rust/quadctl-core/src/episode.rs``).
+
+Everything about the physics, the actions, the observation and the reward happens in Rust; this
+module draws the initial states from the environment's ``np_random`` and follows the gymnasium
+conventions (spaces, seeding, autoreset). docs/gym.md describes the environments.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .. import _core
+from .._bridge import flight_config, gains_config
+from ..errors import ParameterError
+from ..scenario import Axis, Harmonic, Scenario
+from ..scenario_files import resolve_scenario
+from ..vehicles import Vehicle
+from ..vehicles import vehicle as preset
+
+__all__ = [
+    "TASKS",
+    "ACTIONS",
+    "OBSERVATION_LABELS",
+    "REWARD_WEIGHTS",
+    "EnvConfig",
+    "make_config",
+    "QuadEnv",
+    "QuadVecEnv",
+    "HoverEnv",
+    "TrackEnv",
+    "HoverVecEnv",
+    "TrackVecEnv",
+]
+
+TASKS = ("hover", "track")
+"""``hover``: hold a point; ``track``: follow the reference trajectory of a scenario."""
+ACTIONS = ("wrench", "rotors", "attitude")
+"""What an action in ``[-1, 1]^4`` commands (docs/gym.md): collective thrust and body moments,
+rotor speeds, or thrust and the attitude set point of the paper's IntSMC inner loop."""
+OBSERVATION_LABELS = (
+    "e_x",
+    "e_y",
+    "e_z",
+    "e_phi",
+    "e_theta",
+    "e_psi",
+    "e_xd",
+    "e_yd",
+    "e_zd",
+    "e_phid",
+    "e_thetad",
+    "e_psid",
+    "xdd_r",
+    "ydd_r",
+    "zdd_r",
+    "a0",
+    "a1",
+    "a2",
+    "a3",
+)
+"""The 19 observation components: the tracking error ``reference - state`` in the state's
+layout (reference attitude ``(0, 0, psi_r)``, yaw error wrapped into ``[-pi, pi)``), the
+reference acceleration, and the last action."""
+REWARD_WEIGHTS = {
+    "alive": 1.0,
+    "position": 1.0,
+    "velocity": 0.1,
+    "attitude": 0.1,
+    "rate": 0.01,
+    "action": 0.01,
+    "crash": -10.0,
+}
+"""The default reward weights (docs/gym.md): ``alive - position |e_xi| - velocity |e_xi_d| -
+attitude |e_eta| - rate |e_eta_d| - action |a - a_hover|^2`` per step, ``crash`` on the step that
+terminates the episode."""
+
+_HOVER_SPREAD = (0.5, 0.5, 0.5, 0.3, 0.3, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5)
+_TRACK_SPREAD = (0.1,) * 12
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """A checked environment configuration (build it with :func:`make_config`).
+
+    ``scenario`` is what is flown (vehicle, plant, disturbances, sensors, the reference
+    trajectory, the control rate ``rate_hz``; its ``duration`` is one episode), ``initial_state``
+    and ``initial_spread`` the centre and half-widths of the uniform draw of the initial state.
+    """
+
+    task: str
+    scenario: Scenario
+    action: str
+    policy_rate_hz: float
+    decimation: int
+    max_steps: int
+    initial_state: tuple[float, ...]
+    initial_spread: tuple[float, ...]
+    max_tilt: float
+    max_position_error: float
+    max_attitude: float
+    reward: Mapping[str, float]
+
+    def episodes(self, num_envs: int) -> Any:
+        """The Rust object holding ``num_envs`` vehicles of this configuration."""
+        s = self.scenario
+        limits = {
+            "max_tilt": self.max_tilt,
+            "max_position_error": self.max_position_error,
+            "max_attitude": self.max_attitude,
+        }
+        return _core.Episodes(
+            flight_config(s),
+            gains_config(s.gains),
+            num_envs,
+            self.action,
+            self.decimation,
+            self.max_steps,
+            limits,
+            dict(self.reward),
+        )
+
+    def draw_initial_states(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` initial states (uniform around ``initial_state``) and episode seeds from ``rng``."""
+        u = rng.uniform(-1.0, 1.0, size=(n, 12))
+        states = np.asarray(self.initial_state) + u * np.asarray(self.initial_spread)
+        seeds = rng.integers(0, 2**63, size=n, dtype=np.uint64)
+        return states, seeds
+
+
+def _number(name: str, value: object, low: float = 0.0) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"{name} must be a number, got {value!r}")
+    v = float(value)
+    if not (math.isfinite(v) and v > low):
+        raise ParameterError(f"{name} must be finite and > {low:g}, got {value!r}")
+    return v
+
+
+def _hover_scenario(base: Scenario | None, target: Sequence[float]) -> Scenario:
+    """The hover task: the point ``target = (x, y, z, psi)`` as a constant reference."""
+    if len(target) != 4:
+        raise ParameterError(f"target must be (x, y, z, psi), got {target!r}")
+    x, y, z, psi = (float(v) for v in target)
+    point = Harmonic(omega=1.0, x=Axis(offset=x), y=Axis(offset=y), z=Axis(offset=z), psi=Axis(offset=psi))
+    start = (x, y, z, 0.0, 0.0, psi) + (0.0,) * 6
+    if base is None:
+        return Scenario(name="hover", trajectory=point, initial_state=start, duration=10.0, uncertainty=False)
+    return base.replace(trajectory=point, initial_state=start)
+
+
+def make_config(
+    task: str = "hover",
+    *,
+    vehicle: str | Vehicle | None = None,
+    scenario: str | Scenario | None = None,
+    action: str = "wrench",
+    policy_rate_hz: float = 100.0,
+    rate_hz: float | None = None,
+    duration: float | None = None,
+    target: Sequence[float] = (0.0, 0.0, 1.0, 0.0),
+    initial_spread: Sequence[float] | None = None,
+    max_tilt: float = 0.5,
+    max_position_error: float = 2.0,
+    max_attitude: float = 1.2,
+    reward: Mapping[str, float] | None = None,
+) -> EnvConfig:
+    """The configuration of an environment (the keyword arguments of ``gymnasium.make``).
+
+    ``task``: ``"hover"`` holds ``target = (x, y, z, psi)``; ``"track"`` follows the reference of
+    ``scenario`` (a shipped name or a :class:`~quadctl.Scenario`; default ``"crazyflie-helix"``)
+    from its initial state. Hover flies ``vehicle`` (a preset name or a
+    :class:`~quadctl.Vehicle`; default ``"crazyflie"``) on the ideal air of ``scenario`` if one is
+    given; for track, ``vehicle`` replaces the scenario's. The scenario's plant comes along:
+    rotors and motors, drag and wind, payload, sensors, disturbances, uncertainty.
+
+    ``action``: one of :data:`ACTIONS`. ``policy_rate_hz``: policy steps per second;
+    ``rate_hz``: the control rate at which the plant is stepped and the thrust and torques are
+    held (default: the scenario's, else 500 Hz for a vehicle with rotors and 1 kHz for the
+    paper's ideal plant); it must be a whole multiple of ``policy_rate_hz``. ``duration``: the
+    episode (s; default 10 s for hover, the scenario's duration for track), after which it is
+    truncated. ``initial_spread``: half-widths of the uniform draw of the initial state around
+    the target or the scenario's initial state (12 values in the state's units). ``max_tilt``:
+    the roll and pitch set point of the actions ``+-1`` in attitude mode (rad).
+    ``max_position_error`` (m) and ``max_attitude`` (rad, roll or pitch): beyond them the episode
+    terminates. ``reward``: weights overriding :data:`REWARD_WEIGHTS`.
+    """
+    if task not in TASKS:
+        raise ParameterError(f"task must be one of {', '.join(TASKS)}, got {task!r}")
+    if action not in ACTIONS:
+        raise ParameterError(f"action must be one of {', '.join(ACTIONS)}, got {action!r}")
+    base = resolve_scenario(scenario) if isinstance(scenario, str) else scenario
+    if base is not None and not isinstance(base, Scenario):
+        raise ParameterError(f"scenario must be a shipped scenario's name or a quadctl.Scenario, got {base!r}")
+    if task == "track" and base is None:
+        base = resolve_scenario("crazyflie-helix")
+    if task == "hover":
+        s = _hover_scenario(base, target)
+        if base is None or vehicle is not None:
+            s = s.replace(vehicle=preset("crazyflie" if vehicle is None else vehicle))
+    else:
+        assert base is not None
+        s = base if vehicle is None else base.replace(vehicle=preset(vehicle))
+    if rate_hz is None:
+        rate_hz = s.rate_hz if base is not None else (1000.0 if s.actuators is None else 500.0)
+    rate_hz = _number("rate_hz", rate_hz)
+    policy_rate_hz = _number("policy_rate_hz", policy_rate_hz)
+    ratio = rate_hz / policy_rate_hz
+    decimation = round(ratio)
+    if decimation < 1 or abs(ratio - decimation) > 1e-9 * ratio:
+        raise ParameterError(
+            f"rate_hz = {rate_hz:g} must be a whole multiple of policy_rate_hz = {policy_rate_hz:g} "
+            "(the policy acts every rate_hz / policy_rate_hz control periods)"
+        )
+    if duration is None:
+        duration = 10.0 if task == "hover" else s.duration
+    duration = _number("duration", duration)
+    max_steps = max(1, round(duration * policy_rate_hz))
+    s = s.replace(rate_hz=rate_hz, duration=max_steps * decimation / rate_hz)
+    spread = _HOVER_SPREAD if task == "hover" else _TRACK_SPREAD
+    if initial_spread is not None:
+        spread = tuple(float(v) for v in initial_spread)
+        if len(spread) != 12 or not all(math.isfinite(v) and v >= 0 for v in spread):
+            raise ParameterError(f"initial_spread must be 12 finite values >= 0, got {initial_spread!r}")
+    if max(abs(s.initial_state[3]) + spread[3], abs(s.initial_state[4]) + spread[4]) > 1.5:
+        raise ParameterError("initial_spread: the initial roll and pitch must stay within 1.5 rad (flight envelope)")
+    weights = dict(REWARD_WEIGHTS)
+    for key, value in (reward or {}).items():
+        if key not in REWARD_WEIGHTS:
+            raise ParameterError(f"reward has no weight {key!r}; weights: {', '.join(REWARD_WEIGHTS)}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ParameterError(f"reward[{key!r}] must be a finite number, got {value!r}")
+        weights[key] = float(value)
+    cfg = EnvConfig(
+        task=task,
+        scenario=s,
+        action=action,
+        policy_rate_hz=policy_rate_hz,
+        decimation=decimation,
+        max_steps=max_steps,
+        initial_state=tuple(s.initial_state),
+        initial_spread=spread,
+        max_tilt=_number("max_tilt", max_tilt),
+        max_position_error=_number("max_position_error", max_position_error),
+        max_attitude=_number("max_attitude", max_attitude),
+        reward=weights,
+    )
+    cfg.episodes(1)  # the core checks the rest (limits, the plant at this rate) before any use
+    return cfg
+
+
+def _spaces(episodes: Any) -> tuple[spaces.Box, spaces.Box]:
+    bounds = np.asarray(episodes.observation_bounds, dtype=np.float32)
+    observation = spaces.Box(-bounds, bounds, dtype=np.float32)
+    action = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+    return observation, action
+
+
+def _check_render_mode(render_mode: str | None) -> None:
+    if render_mode is not None:
+        raise ParameterError(f"quadctl environments do not render (render_mode must be None, got {render_mode!r})")
+
+
+def _initial_states(cfg: EnvConfig, rng: np.random.Generator, n: int, options: dict | None) -> tuple:
+    states, seeds = cfg.draw_initial_states(rng, n)
+    if options and options.get("initial_state") is not None:
+        given = np.asarray(options["initial_state"], dtype=np.float64)
+        if given.shape not in ((12,), (n, 12)):
+            raise ParameterError(f"options['initial_state'] must have shape (12,) or ({n}, 12), got {given.shape}")
+        states = np.broadcast_to(given, (n, 12)).copy()
+    return np.ascontiguousarray(states), seeds
+
+
+class QuadEnv(gymnasium.Env):
+    """One vehicle (docs/gym.md): ``QuadEnv(task="hover", **options)`` with the options of
+    :func:`make_config`. ``reset(seed=..., options={"initial_state": s0})`` replays an episode bit
+    for bit; ``info`` holds the time ``t`` (s) and the position error ``position_error`` (m)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, task: str = "hover", render_mode: str | None = None, **options: Any) -> None:
+        _check_render_mode(render_mode)
+        self.config = make_config(task, **options)
+        self._episodes = self.config.episodes(1)
+        self.observation_space, self.action_space = _spaces(self._episodes)
+        self.render_mode = None
+
+    @property
+    def hover_action(self) -> np.ndarray:
+        """The action that holds a level hover of the nominal vehicle."""
+        return np.asarray(self._episodes.hover_action, dtype=np.float32)
+
+    @property
+    def state(self) -> np.ndarray:
+        """The vehicle's true 12-state."""
+        return self._episodes.states()[0]
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        states, seeds = _initial_states(self.config, self.np_random, 1, options)
+        self._episodes.reset(np.zeros(1, dtype=np.int64), states, seeds)
+        obs = self._episodes.observe()[0]
+        return obs, self._info(obs)
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        a = np.asarray(action, dtype=np.float64).reshape(1, 4)
+        obs, reward, terminated, truncated = self._episodes.step(a)
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info(obs[0])
+
+    def _info(self, obs: np.ndarray) -> dict[str, float]:
+        return {"t": float(self._episodes.times()[0]), "position_error": float(np.linalg.norm(obs[0:3]))}
+
+
+class QuadVecEnv(VectorEnv):
+    """``num_envs`` vehicles stepped together in one call into Rust (docs/gym.md), numpy arrays in
+    and out, with next-step autoreset: the step after an episode ends starts a new one (its
+    action is ignored; reward 0, not terminated, not truncated). ``reset(seed=...)`` replays
+    every vehicle's episodes bit for bit."""
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, task: str = "hover", render_mode: str | None = None, **options: Any) -> None:
+        _check_render_mode(render_mode)
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ParameterError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        self.config = make_config(task, **options)
+        self.num_envs = int(num_envs)
+        self._episodes = self.config.episodes(self.num_envs)
+        self.single_observation_space, self.single_action_space = _spaces(self._episodes)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self._ended = np.zeros(self.num_envs, dtype=np.bool_)
+        self._all = np.arange(self.num_envs, dtype=np.int64)
+
+    @property
+    def states(self) -> np.ndarray:
+        """The vehicles' true states ``(num_envs, 12)``."""
+        return self._episodes.states()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        states, seeds = _initial_states(self.config, self.np_random, self.num_envs, options)
+        self._episodes.reset(self._all, states, seeds)
+        self._ended[:] = False
+        return self._episodes.observe(), {}
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        skip = None
+        if self._ended.any():
+            which = np.flatnonzero(self._ended)
+            states, seeds = self.config.draw_initial_states(self.np_random, len(which))
+            self._episodes.reset(which.astype(np.int64), states, seeds)
+            skip = self._ended
+        obs, reward, terminated, truncated = self._episodes.step(np.asarray(actions), skip)
+        self._ended = terminated | truncated
+        return obs, reward, terminated, truncated, {}
+
+
+class HoverEnv(QuadEnv):
+    """``quadctl/Hover-v0``."""
+
+    def __init__(self, render_mode: str | None = None, **options: Any) -> None:
+        super().__init__("hover", render_mode=render_mode, **options)
+
+
+class TrackEnv(QuadEnv):
+    """``quadctl/Track-v0``."""
+
+    def __init__(self, render_mode: str | None = None, **options: Any) -> None:
+        super().__init__("track", render_mode=render_mode, **options)
+
+
+class HoverVecEnv(QuadVecEnv):
+    """``quadctl/Hover-v0``, vectorised."""
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **options: Any) -> None:
+        super().__init__(num_envs, "hover", render_mode=render_mode, **options)
+
+
+class TrackVecEnv(QuadVecEnv):
+    """``quadctl/Track-v0``, vectorised."""
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **options: Any) -> None:
+        super().__init__(num_envs, "track", render_mode=render_mode, **options)

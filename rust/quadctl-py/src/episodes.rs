@@ -1,0 +1,298 @@
+//! `quadctl._core.Episodes`: N vehicles of a learning environment (`quadctl_core::episode`)
+//! stepped together, numpy arrays in and out, the GIL released while the plants step. The
+//! `quadctl.gym` environments (docs/gym.md) are thin Python classes over it: the single
+//! environment holds one vehicle, the vector environment N.
+
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+use quadctl_core::closed_loop::check_envelope;
+use quadctl_core::episode::{
+    observation_bounds, ActionMode, Episode, EpisodeConfig, RewardWeights, OBSERVATION,
+};
+use quadctl_core::State;
+
+use crate::convert;
+use crate::errors::{core_error, guarded, internal_error, parameter_error};
+
+/// Most vehicles one `Episodes` holds.
+const MAX_ENVS: usize = 1 << 20;
+
+/// N episodes of one environment configuration.
+#[pyclass(name = "Episodes", module = "quadctl._core")]
+pub struct PyEpisodes {
+    cfg: EpisodeConfig,
+    envs: Vec<Episode>,
+}
+
+fn reward_weights(d: &Bound<'_, PyDict>) -> PyResult<RewardWeights> {
+    let c = "reward";
+    Ok(RewardWeights {
+        alive: convert::get(d, c, "alive")?,
+        position: convert::get(d, c, "position")?,
+        velocity: convert::get(d, c, "velocity")?,
+        attitude: convert::get(d, c, "attitude")?,
+        rate: convert::get(d, c, "rate")?,
+        action: convert::get(d, c, "action")?,
+        crash: convert::get(d, c, "crash")?,
+    })
+}
+
+/// The actions `(N, 4)` as rows of f64: float32 or float64, any layout; a non-finite entry is
+/// an error naming the vehicle.
+fn read_actions(actions: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<[f64; 4]>> {
+    let mut rows = Vec::with_capacity(n);
+    if let Ok(a) = actions.extract::<PyReadonlyArray2<'_, f32>>() {
+        check_shape(a.shape(), n)?;
+        let a = a.as_array();
+        rows.extend(
+            a.rows()
+                .into_iter()
+                .map(|r| [0, 1, 2, 3].map(|j| r[j] as f64)),
+        );
+    } else if let Ok(a) = actions.extract::<PyReadonlyArray2<'_, f64>>() {
+        check_shape(a.shape(), n)?;
+        let a = a.as_array();
+        rows.extend(a.rows().into_iter().map(|r| [0, 1, 2, 3].map(|j| r[j])));
+    } else {
+        return Err(parameter_error(format!(
+            "actions must be a float32 or float64 array of shape ({n}, 4)"
+        )));
+    }
+    if let Some(i) = rows.iter().position(|r| r.iter().any(|v| !v.is_finite())) {
+        return Err(parameter_error(format!(
+            "actions[{i}] = {:?} is not finite",
+            rows[i]
+        )));
+    }
+    Ok(rows)
+}
+
+fn check_shape(shape: &[usize], n: usize) -> PyResult<()> {
+    if shape != [n, 4] {
+        return Err(parameter_error(format!(
+            "actions must have shape ({n}, 4), got {shape:?}"
+        )));
+    }
+    Ok(())
+}
+
+#[pymethods]
+impl PyEpisodes {
+    /// `Episodes(flight, gains, num_envs, action, decimation, max_steps, limits, reward)`:
+    /// `flight` and `gains` as for `simulate`; `action` is `"wrench"`, `"rotors"` or
+    /// `"attitude"`; `limits` holds `max_tilt`, `max_position_error`, `max_attitude`; `reward`
+    /// the weights `alive`, `position`, `velocity`, `attitude`, `rate`, `action`, `crash`.
+    #[new]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        flight: &Bound<'_, PyDict>,
+        gains: &Bound<'_, PyDict>,
+        num_envs: usize,
+        action: &str,
+        decimation: u32,
+        max_steps: u64,
+        limits: &Bound<'_, PyDict>,
+        reward: &Bound<'_, PyDict>,
+    ) -> PyResult<Self> {
+        if !(1..=MAX_ENVS).contains(&num_envs) {
+            return Err(parameter_error(format!(
+                "num_envs must be in [1, {MAX_ENVS}], got {num_envs}"
+            )));
+        }
+        let mode = ActionMode::from_name(action).ok_or_else(|| {
+            parameter_error(format!(
+                "action must be one of wrench, rotors, attitude, got {action:?}"
+            ))
+        })?;
+        let c = "limits";
+        let cfg = EpisodeConfig {
+            flight: convert::flight(flight)?,
+            gains: convert::gains(gains)?,
+            mode,
+            decimation,
+            max_steps,
+            max_tilt: convert::get(limits, c, "max_tilt")?,
+            max_position_error: convert::get(limits, c, "max_position_error")?,
+            max_attitude: convert::get(limits, c, "max_attitude")?,
+            reward: reward_weights(reward)?,
+        }
+        .validate()
+        .map_err(core_error)?;
+        let mut envs = Vec::new();
+        envs.try_reserve_exact(num_envs)
+            .map_err(|_| parameter_error(format!("cannot allocate {num_envs} episodes")))?;
+        envs.resize(num_envs, Episode::new(&cfg));
+        Ok(Self { cfg, envs })
+    }
+
+    /// Start new episodes: vehicle `indices[i]` from `states[i]` (12) with seed `seeds[i]`.
+    fn reset(
+        &mut self,
+        indices: PyReadonlyArray1<'_, i64>,
+        states: PyReadonlyArray2<'_, f64>,
+        seeds: PyReadonlyArray1<'_, u64>,
+    ) -> PyResult<()> {
+        let (idx, s, seeds) = (indices.as_array(), states.as_array(), seeds.as_array());
+        let m = idx.len();
+        if s.shape() != [m, 12] || seeds.len() != m {
+            return Err(parameter_error(format!(
+                "reset needs states of shape ({m}, 12) and {m} seeds for {m} indices, got {:?} and {}",
+                s.shape(),
+                seeds.len()
+            )));
+        }
+        let mut checked = Vec::with_capacity(m);
+        for i in 0..m {
+            let k = idx[i];
+            if k < 0 || k as usize >= self.envs.len() {
+                return Err(parameter_error(format!(
+                    "indices[{i}] = {k} is not a vehicle (0 <= index < {})",
+                    self.envs.len()
+                )));
+            }
+            let s0 = State::from_fn(|j, _| s[[i, j]]);
+            if let Some(v) = check_envelope(&s0) {
+                return Err(parameter_error(format!(
+                    "states[{i}][{}] = {} is outside the flight envelope",
+                    v.index, v.value
+                )));
+            }
+            checked.push((k as usize, s0, seeds[i]));
+        }
+        for (k, s0, seed) in checked {
+            self.envs[k].reset(&self.cfg, &s0, seed);
+        }
+        Ok(())
+    }
+
+    /// The observations `(N, 19)` float32 (`quadctl_core::episode::Episode::observe`).
+    fn observe<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut out = vec![0.0f32; self.envs.len() * OBSERVATION];
+        fill_observations(&self.envs, &self.cfg, &mut out);
+        Ok(PyArray1::from_vec(py, out)
+            .reshape([self.envs.len(), OBSERVATION])?
+            .into_any())
+    }
+
+    /// One policy step of every vehicle with `actions` `(N, 4)`; a vehicle whose `skip` entry
+    /// is true does not move (reward 0, not terminated, not truncated: the step after an
+    /// automatic reset). Returns `(observations (N, 19) float32, rewards (N,) float64,
+    /// terminated (N,) bool, truncated (N,) bool)`.
+    #[pyo3(signature = (actions, skip=None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        skip: Option<PyReadonlyArray1<'py, bool>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let n = self.envs.len();
+        let actions = read_actions(actions, n)?;
+        let skip: Vec<bool> = match &skip {
+            Some(s) if s.len() == n => s.as_array().iter().copied().collect(),
+            Some(s) => {
+                return Err(parameter_error(format!(
+                    "skip must have {n} entries, got {}",
+                    s.len()
+                )))
+            }
+            None => vec![false; n],
+        };
+        let mut obs = vec![0.0f32; n * OBSERVATION];
+        let mut reward = vec![0.0f64; n];
+        let mut terminated = vec![false; n];
+        let mut truncated = vec![false; n];
+        let cfg = self.cfg;
+        let envs = &mut self.envs;
+        py.detach(|| {
+            guarded("Episodes.step", || {
+                for (i, env) in envs.iter_mut().enumerate() {
+                    if skip[i] {
+                        continue;
+                    }
+                    let out = env.step(&cfg, &actions[i]);
+                    reward[i] = out.reward;
+                    terminated[i] = out.terminated;
+                    truncated[i] = out.truncated;
+                }
+                fill_observations(envs, &cfg, &mut obs);
+            })
+        })
+        .map_err(internal_error)?;
+        let obs = PyArray1::from_vec(py, obs).reshape([n, OBSERVATION])?;
+        PyTuple::new(
+            py,
+            [
+                obs.into_any(),
+                PyArray1::from_vec(py, reward).into_any(),
+                PyArray1::from_vec(py, terminated).into_any(),
+                PyArray1::from_vec(py, truncated).into_any(),
+            ],
+        )
+    }
+
+    /// The true states `(N, 12)`.
+    fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let v: Vec<f64> = self
+            .envs
+            .iter()
+            .flat_map(|e| e.state().iter().copied().collect::<Vec<_>>())
+            .collect();
+        Ok(PyArray1::from_vec(py, v)
+            .reshape([self.envs.len(), 12])?
+            .into_any())
+    }
+
+    /// The rotor speeds `(N, 4)` (rad/s; zeros on the ideal plant).
+    fn rotor_speeds<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let v: Vec<f64> = self.envs.iter().flat_map(|e| e.rotor_speeds()).collect();
+        Ok(PyArray1::from_vec(py, v)
+            .reshape([self.envs.len(), 4])?
+            .into_any())
+    }
+
+    /// Time since each vehicle's reset (s), `(N,)`.
+    fn times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.envs.iter().map(|e| e.time(&self.cfg)).collect())
+    }
+
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// The action that holds a level hover (zeros except in rotor-speed mode).
+    #[getter]
+    fn hover_action(&self) -> [f64; 4] {
+        self.cfg.hover_action()
+    }
+
+    /// The bound on `|observation[i]|`, 19 values.
+    #[getter]
+    fn observation_bounds(&self) -> Vec<f64> {
+        observation_bounds().to_vec()
+    }
+
+    /// `[d b W^2, d b W^2, 2 kappa W^2]` (N m): body moments of the actions `+-1` (wrench mode).
+    #[getter]
+    fn max_moments(&self) -> [f64; 3] {
+        self.cfg.max_moments()
+    }
+
+    /// Seconds per policy step.
+    #[getter]
+    fn step_period(&self) -> f64 {
+        self.cfg.step_period()
+    }
+}
+
+/// Every vehicle's observation, row after row, as float32.
+fn fill_observations(envs: &[Episode], cfg: &EpisodeConfig, out: &mut [f32]) {
+    let mut o = [0.0; OBSERVATION];
+    for (env, row) in envs.iter().zip(out.chunks_exact_mut(OBSERVATION)) {
+        env.observe(cfg, &mut o);
+        for (dst, src) in row.iter_mut().zip(o.iter()) {
+            *dst = *src as f32;
+        }
+    }
+}
