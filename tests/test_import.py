@@ -1,11 +1,11 @@
-"""``import quadctl`` stays light: matplotlib and pandas are imported when first used."""
+"""``import quadctl`` stays light: matplotlib, pandas and gymnasium are imported when first used."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 
-HEAVY = ("matplotlib", "pandas", "tqdm", "dask")
+HEAVY = ("matplotlib", "pandas", "tqdm", "dask", "gymnasium")
 
 
 def _modules_after(code: str) -> set[str]:
@@ -32,3 +32,8 @@ def test_drawing_a_figure_imports_matplotlib():
         "quadctl.plot.control_inputs(r)"
     )
     assert "matplotlib" in loaded
+
+
+def test_gymnasium_loads_with_quadctl_gym_only():
+    loaded = _modules_after("import quadctl.gym")
+    assert "gymnasium" in loaded and not loaded & {"matplotlib", "pandas"}

@@ -22,6 +22,7 @@ from gymnasium.vector.utils import batch_space
 from .. import _core
 from .._bridge import flight_config, gains_config
 from ..errors import ParameterError
+from ..params import Gains
 from ..scenario import Axis, Harmonic, Scenario
 from ..scenario_files import resolve_scenario
 from ..vehicles import Vehicle
@@ -32,6 +33,7 @@ __all__ = [
     "ACTIONS",
     "OBSERVATION_LABELS",
     "REWARD_WEIGHTS",
+    "ROTOR_ATTITUDE_GAINS",
     "EnvConfig",
     "make_config",
     "QuadEnv",
@@ -83,6 +85,12 @@ REWARD_WEIGHTS = {
 """The default reward weights (docs/gym.md): ``alive - position |e_xi| - velocity |e_xi_d| -
 attitude |e_eta| - rate |e_eta_d| - action |a - a_hover|^2`` per step, ``crash`` on the step that
 terminates the episode."""
+
+ROTOR_ATTITUDE_GAINS = {"k_w": 10.0, "rho_w": 0.5, "k_n": 10.0, "filter_wn": 20.0}
+"""The inner-loop gains of the attitude action mode on a vehicle with rotors, over the
+scenario's (with ``rho_n`` a fiftieth of the smallest body moment the rotors make): the paper's
+gains (``k_w = 100``, ``filter_wn = 100``, ``rho_n = 25 N m``) are sized for its ideal 0.74 kg
+vehicle and saturate real rotors at once (docs/real-vehicles.md)."""
 
 _HOVER_SPREAD = (0.5, 0.5, 0.5, 0.3, 0.3, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5)
 _TRACK_SPREAD = (0.1,) * 12
@@ -173,6 +181,7 @@ def make_config(
     max_position_error: float = 2.0,
     max_attitude: float = 1.2,
     reward: Mapping[str, float] | None = None,
+    attitude_gains: Gains | Mapping[str, float] | None = None,
 ) -> EnvConfig:
     """The configuration of an environment (the keyword arguments of ``gymnasium.make``).
 
@@ -192,7 +201,10 @@ def make_config(
     the target or the scenario's initial state (12 values in the state's units). ``max_tilt``:
     the roll and pitch set point of the actions ``+-1`` in attitude mode (rad).
     ``max_position_error`` (m) and ``max_attitude`` (rad, roll or pitch): beyond them the episode
-    terminates. ``reward``: weights overriding :data:`REWARD_WEIGHTS`.
+    terminates. ``reward``: weights overriding :data:`REWARD_WEIGHTS`. ``attitude_gains``: the
+    gains of the IntSMC inner loop of the attitude mode, a :class:`~quadctl.Gains` or a dict of
+    changes to the scenario's; by default the scenario's on the paper's ideal plant and those
+    with :data:`ROTOR_ATTITUDE_GAINS` on a vehicle with rotors.
     """
     if task not in TASKS:
         raise ParameterError(f"task must be one of {', '.join(TASKS)}, got {task!r}")
@@ -226,6 +238,7 @@ def make_config(
     duration = _number("duration", duration)
     max_steps = max(1, round(duration * policy_rate_hz))
     s = s.replace(rate_hz=rate_hz, duration=max_steps * decimation / rate_hz)
+    s = s.replace(gains=_attitude_gains(s, attitude_gains))
     spread = _HOVER_SPREAD if task == "hover" else _TRACK_SPREAD
     if initial_spread is not None:
         spread = tuple(float(v) for v in initial_spread)
@@ -256,6 +269,20 @@ def make_config(
     )
     cfg.episodes(1)  # the core checks the rest (limits, the plant at this rate) before any use
     return cfg
+
+
+def _attitude_gains(s: Scenario, gains: Gains | Mapping[str, float] | None) -> Gains:
+    if isinstance(gains, Gains):
+        return gains
+    if gains is not None:
+        return s.replace(gains=dict(gains)).gains
+    a = s.actuators
+    if a is None:
+        return s.gains
+    p = s.params
+    w2 = a.omega_max**2
+    smallest_moment = min(p.d * p.b * w2, 2.0 * p.kappa * w2)
+    return s.replace(gains=dict(ROTOR_ATTITUDE_GAINS, rho_n=smallest_moment / 50.0)).gains
 
 
 def _spaces(episodes: Any) -> tuple[spaces.Box, spaces.Box]:
@@ -296,8 +323,9 @@ class QuadEnv(gymnasium.Env):
 
     @property
     def hover_action(self) -> np.ndarray:
-        """The action that holds a level hover of the nominal vehicle."""
-        return np.asarray(self._episodes.hover_action, dtype=np.float32)
+        """The action that holds a level hover of the nominal vehicle (float64, exact; zeros
+        but in rotor-speed mode)."""
+        return np.asarray(self._episodes.hover_action, dtype=np.float64)
 
     @property
     def state(self) -> np.ndarray:

@@ -12,9 +12,9 @@
 //!   `M_max = [d b W^2, d b W^2, 2 kappa W^2]` with `W` the top rotor speed;
 //! - `Rotors`: rotor speed commands `w_min + (a + 1) / 2 (w_max - w_min)` (on the paper's ideal
 //!   plant, `[T, tau]` of eq. 1 at those speeds);
-//! - `Attitude`: thrust as above and the attitude set point `[a1 tilt, a2 tilt, a3 pi]` of the
-//!   paper's inner loop, filtered by the command filter and tracked by the IntSMC attitude law
-//!   (eqs. 27-32) every control period.
+//! - `Attitude`: thrust as above and the attitude set point `[a1 tilt, a2 tilt, psi_r + a3 pi]`
+//!   of the paper's inner loop (`psi_r` the reference yaw), filtered by the command filter and
+//!   tracked by the IntSMC attitude law (eqs. 27-32) every control period.
 //!
 //! On a vehicle with rotors, `[T, tau]` goes through the flight computer's mixer
 //! ([`Actuators::commands`](crate::plant::Actuators::commands)) at the measured attitude. Nothing
@@ -328,6 +328,7 @@ impl Episode {
         cfg: &EpisodeConfig,
         action: &[f64; 4],
         seen: &State,
+        psi_r: f64,
     ) -> ([f64; 4], [f64; 4]) {
         let p = &cfg.flight.params;
         let h = cfg.flight.period();
@@ -352,7 +353,7 @@ impl Episode {
                 let set = [
                     action[1] * cfg.max_tilt,
                     action[2] * cfg.max_tilt,
-                    action[3] * core::f64::consts::PI,
+                    psi_r + action[3] * core::f64::consts::PI,
                 ];
                 let [phi, theta, psi] = [0, 1, 2].map(|i| self.filters[i].update(set[i], h));
                 let att = AttitudeRef {
@@ -393,7 +394,11 @@ impl Episode {
         for _ in 0..cfg.decimation {
             let t = self.k as f64 * h;
             let seen = self.measured();
-            let (u, commands) = self.command(cfg, &a, &seen);
+            let psi_r = match cfg.mode {
+                ActionMode::Attitude => cfg.flight.trajectory.sample(t).psi[0],
+                _ => 0.0,
+            };
+            let (u, commands) = self.command(cfg, &a, &seen, psi_r);
             if let Some(act) = &cfg.flight.plant.actuators {
                 if act.motor_tau == 0.0 || self.k == 0 {
                     self.x.rotor_speeds = commands;

@@ -1,0 +1,111 @@
+"""Throughput of the quadctl.gym environments on one core (docs/gym.md).
+
+    python3 benches/gym_bench.py            # about 30 s
+    python3 benches/gym_bench.py --quick    # fewer repeats
+
+The process is pinned to one CPU. For each configuration, a vector environment of N = 256
+vehicles (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``) takes 200 policy
+steps per repeat with actions drawn in advance around the hover action (small random
+perturbations, so that most episodes keep flying and the automatic resets are those of a
+learning run); the figure is env-steps per second, N x steps / wall-clock time, median of the
+repeats with the minimum beside it. The target is 100,000 env-steps/s at N = 256. The last lines
+time the single environment (``gymnasium.make``, with gymnasium's wrappers) for comparison.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import gymnasium
+import numpy as np
+
+import quadctl
+import quadctl.gym
+
+TARGET = 100_000
+CONFIGS = (
+    ("quadctl/Hover-v0", {"vehicle": "crazyflie", "action": "wrench"}),
+    ("quadctl/Hover-v0", {"vehicle": "crazyflie", "action": "rotors"}),
+    ("quadctl/Hover-v0", {"vehicle": "crazyflie", "action": "attitude"}),
+    ("quadctl/Hover-v0", {"vehicle": "paper", "action": "attitude"}),
+    ("quadctl/Track-v0", {"scenario": "crazyflie-helix", "action": "attitude"}),
+    ("quadctl/Track-v0", {"scenario": "hummingbird-wind", "action": "wrench"}),
+)
+
+
+def pin_to_one_core() -> str:
+    if hasattr(os, "sched_setaffinity"):
+        cpu = min(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+        return f"pinned to CPU {cpu}"
+    return "not pinned (no sched_setaffinity)"
+
+
+def actions_around_hover(envs, steps: int, seed: int) -> np.ndarray:
+    hover = np.asarray(envs.unwrapped._episodes.hover_action)
+    rng = np.random.default_rng(seed)
+    a = hover + 0.05 * rng.standard_normal((steps, envs.num_envs, 4))
+    return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+def bench_vector(env_id: str, options: dict, n: int, steps: int, repeats: int) -> tuple[float, float, int]:
+    envs = gymnasium.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **options)
+    actions = actions_around_hover(envs, steps, 0)
+    envs.reset(seed=0)
+    for a in actions[:10]:  # warm-up
+        envs.step(a)
+    rates, ended = [], 0
+    for r in range(repeats):
+        envs.reset(seed=r)
+        start = time.perf_counter()
+        for a in actions:
+            _, _, terminated, truncated, _ = envs.step(a)
+            ended += int((terminated | truncated).sum())
+        rates.append(n * steps / (time.perf_counter() - start))
+    return statistics.median(rates), min(rates), ended
+
+
+def bench_single(steps: int, repeats: int) -> tuple[float, float]:
+    env = gymnasium.make("quadctl/Hover-v0")
+    hover = env.unwrapped.hover_action.astype(np.float32)
+    rates = []
+    for r in range(repeats):
+        env.reset(seed=r)
+        start = time.perf_counter()
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = env.step(hover)
+            if terminated or truncated:
+                env.reset()
+        rates.append(steps / (time.perf_counter() - start))
+    return statistics.median(rates), min(rates)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument("--num-envs", type=int, default=256)
+    args = parser.parse_args()
+    pinned = pin_to_one_core()
+    print(f"quadctl {quadctl.__version__}, gymnasium {gymnasium.__version__}, Python {platform.python_version()}")
+    print(f"CPU: {platform.processor() or platform.machine()}, {os.cpu_count()} logical cores, {pinned}")
+    n, steps, repeats = args.num_envs, 200, 5 if args.quick else 15
+    print(f"\nVector environments, N = {n}, {steps} steps per repeat, {repeats} repeats (env-steps/s)")
+    print(f"  {'environment':<18} {'options':<50} {'median':>10} {'min':>10}  episode ends")
+    worst = float("inf")
+    for env_id, options in CONFIGS:
+        med, low, ended = bench_vector(env_id, options, n, steps, repeats)
+        worst = min(worst, med)
+        opts = ", ".join(f"{k}={v}" for k, v in options.items())
+        print(f"  {env_id:<18} {opts:<50} {med:10,.0f} {low:10,.0f}  {ended}")
+    verdict = "meets" if worst >= TARGET else "MISSES"
+    print(f"  slowest median {worst:,.0f} env-steps/s: {verdict} the target of {TARGET:,} at N = {n}")
+    med, low = bench_single(2000, repeats)
+    print(f"\nSingle environment (gymnasium.make, quadctl/Hover-v0): median {med:,.0f} steps/s, min {low:,.0f}")
+
+
+if __name__ == "__main__":
+    main()
