@@ -2,6 +2,7 @@
 
     python3 benches/python_bench.py            # about 40 s on two cores
     python3 benches/python_bench.py --quick    # fewer repeats, about 10 s
+    python3 benches/python_bench.py --section 4   # one section
 
 1. The flight of Example 4.1 (40 s at 1 kHz, 40,001 samples) with the Rust core, called from
    Python (`quadctl.simulate(quadctl.scenario("paper-4.1"))`: full recording and metrics) and
@@ -11,9 +12,12 @@
 3. A batch of paper-4.1 flights, metrics only, with `quadctl.batch.simulate(..., workers=1)`
    and with all cores: throughput and the speed-up.
 4. A controller written in Python in the core's loop (docs/own-controller.md): the time per
-   control period of a flight with a trivial Python controller (it returns a constant hover
-   command) next to the same flight with the Rust `rbfnn-intsmc`, and the difference, the
-   per-period overhead of calling into Python (GIL, two numpy arrays in, 4 numbers out).
+   control period of a flight with the Rust `rbfnn-intsmc`, with a trivial Python controller
+   (it returns a constant hover command), and with the same Rust controller inside a Python
+   object (`Wrapped`: the same flight bit for bit, through Python), the three alternated
+   repeat by repeat; `Wrapped` minus Rust is what the trip through Python costs per period
+   (the GIL, two numpy arrays in, 4 numbers out, and `quadctl.Controller.update` called from
+   Python).
 
 Every figure is the median of several repeats, with the minimum beside it.
 """
@@ -157,26 +161,35 @@ class Hover:
         return self.u
 
 
+class Wrapped:
+    """The Rust controller inside a Python object (section 4)."""
+
+    def __init__(self, scenario: quadctl.Scenario) -> None:
+        self.c = quadctl.Controller("rbfnn-intsmc", rate_hz=scenario.rate_hz)
+        self.update = self.c.update  # no Python frame of its own
+        self.reset = self.c.reset
+
+
 def bench_python_controller(quick: bool) -> None:
     print("4. A controller written in Python in the loop, per control period (10 s at 1 kHz, metrics only)")
-    s = quadctl.scenario("paper-4.1").replace(duration=10.0, disturbances=quadctl.Disturbances(), uncertainty=False)
+    # Example 4.1 without its steps: every flight completes its 10,000 periods (asserted below).
+    s = quadctl.scenario("paper-4.1").replace(duration=10.0, disturbances=quadctl.Disturbances())
     periods = s.steps
     quadctl.simulate(s, controller=Hover, record="metrics")  # warm-up
     repeats = 5 if quick else 15
-    rust = show(
-        "Rust rbfnn-intsmc",
-        repeat(lambda: quadctl.simulate(s, record="metrics"), repeats),
-        1e6 / periods,
-        "us/period",
-    )
-    python = show(
-        "trivial Python controller (class Hover)",
-        repeat(lambda: quadctl.simulate(s, controller=Hover, record="metrics"), repeats),
-        1e6 / periods,
-        "us/period",
-    )
-    assert quadctl.simulate(s, controller=Hover, record="metrics").completed
-    print(f"  {'Python - Rust (medians): overhead per period':<44} {python - rust:10.3f} us")
+    # Alternate the flights, so that a load from elsewhere on the machine falls on all of them.
+    times: dict[str, list[float]] = {"rust": [], "hover": [], "wrapped": []}
+    for _ in range(repeats):
+        times["rust"] += repeat(lambda: quadctl.simulate(s, record="metrics"), 1)
+        times["hover"] += repeat(lambda: quadctl.simulate(s, controller=Hover, record="metrics"), 1)
+        times["wrapped"] += repeat(lambda: quadctl.simulate(s, controller=Wrapped, record="metrics"), 1)
+    scale = 1e6 / periods
+    rust = show("Rust rbfnn-intsmc", times["rust"], scale, "us/period")
+    show("trivial Python controller (class Hover)", times["hover"], scale, "us/period")
+    wrapped = show("rbfnn-intsmc inside a Python object", times["wrapped"], scale, "us/period")
+    print(f"  {'through Python - Rust (medians), per period':<44} {wrapped - rust:10.3f} us")
+    for c in ("rbfnn-intsmc", Hover, Wrapped):
+        assert quadctl.simulate(s, controller=c, record="metrics").completed
     env: dict[str, object] = {"update": Hover(s).update, "t": 0.5, "state": np.zeros(12), "setpoint": np.zeros(12)}
     show(
         "Hover.update called from Python, alone",
@@ -189,14 +202,15 @@ def bench_python_controller(quick: bool) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats and a smaller batch")
+    parser.add_argument("--section", type=int, choices=(1, 2, 3, 4), help="run one section only")
     args = parser.parse_args()
     print(f"quadctl {quadctl.__version__} from {os.path.dirname(quadctl.__file__)}")
     print(f"Python {platform.python_version()}, numpy {np.__version__}, {sys.platform}")
     print(f"CPU: {cpu_model()}, {os.cpu_count()} logical cores")
-    bench_flight(args.quick)
-    bench_update(args.quick)
-    bench_batch(args.quick)
-    bench_python_controller(args.quick)
+    sections = (bench_flight, bench_update, bench_batch, bench_python_controller)
+    for i, bench in enumerate(sections, start=1):
+        if args.section in (None, i):
+            bench(args.quick)
 
 
 if __name__ == "__main__":

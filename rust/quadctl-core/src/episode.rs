@@ -421,9 +421,11 @@ impl Episode {
         let e = self.errors(cfg);
         let pos = norm3(e[0], e[1], e[2]);
         let s = &self.x.body;
-        crashed = crashed
-            || !(pos <= cfg.max_position_error)
-            || !(s[3].abs() <= cfg.max_attitude && s[4].abs() <= cfg.max_attitude);
+        // Written so that a NaN error or angle counts as outside the limits.
+        let inside = pos <= cfg.max_position_error
+            && s[3].abs() <= cfg.max_attitude
+            && s[4].abs() <= cfg.max_attitude;
+        crashed = crashed || !inside;
         self.terminated = crashed;
         self.truncated = !crashed && self.steps >= cfg.max_steps;
         let reward = if crashed {
