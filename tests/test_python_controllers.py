@@ -328,3 +328,20 @@ def test_the_command_line_flies_module_colon_class(tmp_path, capsys, monkeypatch
     assert "has no 'Nope'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["run", "short.toml", "--controller", "pid"])
+
+
+def test_the_sweep_command_flies_a_python_controller_in_worker_processes(tmp_path, capsys):
+    from quadctl.scenario_files import scenario_to_toml
+
+    # 6 s: the summary plot needs the metrics after the 5 s transient.
+    (tmp_path / "short.toml").write_text(scenario_to_toml(short(duration=6.0).replace(name="short")))
+    out = tmp_path / "sweep"
+    args = ["sweep", str(tmp_path / "short.toml"), "--n", "4", "--workers", "2", "--controller", CASCADED_PID]
+    assert main([*args, "--vary", "initial_state.x=uniform:0.4:0.6", "--out", str(out)]) == 0
+    assert "CascadedPID: 4 flights, 0 did not complete" in capsys.readouterr().out
+    manifest = json.loads((out / "chunks" / "CascadedPID" / "manifest.json").read_text())
+    assert manifest["controller"] == "python cascaded_pid.CascadedPID"
+    table = (out / "short_CascadedPID.csv").read_text().splitlines()
+    assert len(table) == 5 and table[0].startswith("index,controller,status")
+    assert len({row.split(",")[5] for row in table[1:]}) == 4  # four different flights
+    assert (out / "short_summary.png").exists()

@@ -18,7 +18,7 @@ from cascaded_pid import CascadedPID  # noqa: E402
 
 COLUMNS = (
     ("pos_rms_total", "position RMS (m)"),
-    ("pos_max_after_transient_total", "max position error after 2 s (m)"),
+    ("pos_max_after_transient_total", "max position error after 5 s (m)"),
     ("steady_state_pos_total", "steady-state position error (m)"),
     ("att_rms_total", "attitude RMS (rad)"),
 )
@@ -26,7 +26,7 @@ COLUMNS = (
 
 def main() -> None:
     scenario = quadctl.scenario("paper-4.3")
-    results = [quadctl.simulate(scenario, controller=CascadedPID), quadctl.simulate(scenario, controller="rbfnn-intsmc")]
+    results = [quadctl.simulate(scenario, controller=c) for c in (CascadedPID, "rbfnn-intsmc")]
     print("| controller | " + " | ".join(label for _, label in COLUMNS) + " | force-step recovery x, y, z (s) |")
     print("|---" * (len(COLUMNS) + 2) + "|")
     for r in results:
@@ -35,7 +35,8 @@ def main() -> None:
         cells = [f"{m[key]:.3g}" for key, _ in COLUMNS]
         cells.append(", ".join(f"{recovery[c]:.2f}" for c in ("x", "y", "z")))
         print(f"| {r.controller} ({r.status}) | " + " | ".join(cells) + " |")
-    fig = quadctl.plot.position_errors(results, title="paper-4.3: position errors, cascaded PID (Python) and the paper's")
+    title = "paper-4.3: position errors, cascaded PID (Python) and the paper's"
+    fig = quadctl.plot.position_errors(results, title=title)
     path = HERE / "paper-4.3_position_errors.png"
     fig.savefig(path, dpi=110)
     print(f"\nwrote {path.relative_to(HERE.parent.parent)}")
