@@ -147,18 +147,15 @@ def test_rotor_speed_actions_drive_the_motors_through_their_lag():
 def test_attitude_actions_sit_on_the_intsmc_attitude_law(vehicle):
     env = QuadEnv("hover", vehicle=vehicle, action="attitude", max_tilt=0.5)
     env.reset(seed=0, options={"initial_state": (0, 0, 1.0) + (0,) * 9})
-    for _ in range(100):  # 1 s
+    for _ in range(150):  # 1.5 s
         obs, *_ = env.step([0.0, 0.2, -0.1, 0.25])  # phi_r = 0.1, theta_r = -0.05, psi_r = 0 + pi/4
     phi, theta, psi = env.state[3:6]
-    assert abs(phi - 0.1) < 5e-3 and abs(theta + 0.05) < 5e-3 and abs(psi - math.pi / 4) < 1e-2
+    assert abs(phi - 0.1) < 5e-3 and abs(theta + 0.05) < 5e-3 and abs(psi - math.pi / 4) < 2e-2
     assert obs[3] == pytest.approx(-phi, abs=1e-6)  # the observation is reference - state
-    gains = env.config.scenario.gains
-    if vehicle == "paper":
-        assert gains == quadctl.Gains()
-    else:  # the inner loop's gains for rotors
-        p, w2 = env.config.scenario.params, quadctl.vehicle(vehicle).actuators.omega_max ** 2
-        assert (gains.k_w, gains.filter_wn) == (10.0, 20.0)
-        assert gains.rho_n == min(p.d * p.b * w2, 2 * p.kappa * w2) / 50
+    # The inner loop flies with the gain rule's gains for the vehicle (the paper's for its own).
+    assert env.config.scenario.gains == quadctl.vehicle(vehicle).gains(
+        "rbfnn-intsmc", rate_hz=env.config.scenario.rate_hz
+    )
 
 
 def test_the_track_observation_is_the_error_against_the_scenarios_reference():

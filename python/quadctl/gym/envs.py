@@ -33,7 +33,6 @@ __all__ = [
     "ACTIONS",
     "OBSERVATION_LABELS",
     "REWARD_WEIGHTS",
-    "ROTOR_ATTITUDE_GAINS",
     "EnvConfig",
     "make_config",
     "QuadEnv",
@@ -85,12 +84,6 @@ REWARD_WEIGHTS = {
 """The default reward weights (docs/gym.md): ``alive - position |e_xi| - velocity |e_xi_d| -
 attitude |e_eta| - rate |e_eta_d| - action |a - a_hover|^2`` per step, ``crash`` on the step that
 terminates the episode."""
-
-ROTOR_ATTITUDE_GAINS = {"k_w": 10.0, "rho_w": 0.5, "k_n": 10.0, "filter_wn": 20.0}
-"""The inner-loop gains of the attitude action mode on a vehicle with rotors, over the
-scenario's (with ``rho_n`` a fiftieth of the smallest body moment the rotors make): the paper's
-gains (``k_w = 100``, ``filter_wn = 100``, ``rho_n = 25 N m``) are sized for its ideal 0.74 kg
-vehicle and saturate real rotors at once (docs/real-vehicles.md)."""
 
 _HOVER_SPREAD = (0.5, 0.5, 0.5, 0.3, 0.3, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5)
 _TRACK_SPREAD = (0.1,) * 12
@@ -203,8 +196,8 @@ def make_config(
     ``max_position_error`` (m) and ``max_attitude`` (rad, roll or pitch): beyond them the episode
     terminates. ``reward``: weights overriding :data:`REWARD_WEIGHTS`. ``attitude_gains``: the
     gains of the IntSMC inner loop of the attitude mode, a :class:`~quadctl.Gains` or a dict of
-    changes to the scenario's; by default the scenario's on the paper's ideal plant and those
-    with :data:`ROTOR_ATTITUDE_GAINS` on a vehicle with rotors.
+    changes to the default: the gain rule's for the vehicle at ``rate_hz``
+    (:meth:`quadctl.Vehicle.gains`; the paper's gains for the paper's ideal vehicle).
     """
     if task not in TASKS:
         raise ParameterError(f"task must be one of {', '.join(TASKS)}, got {task!r}")
@@ -272,17 +265,12 @@ def make_config(
 
 
 def _attitude_gains(s: Scenario, gains: Gains | Mapping[str, float] | None) -> Gains:
+    """The inner loop's gains: ``gains`` itself, or the gain rule's for the vehicle at the
+    scenario's rate with the changes ``gains`` holds."""
     if isinstance(gains, Gains):
         return gains
-    if gains is not None:
-        return s.replace(gains=dict(gains)).gains
-    a = s.actuators
-    if a is None:
-        return s.gains
-    p = s.params
-    w2 = a.omega_max**2
-    smallest_moment = min(p.d * p.b * w2, 2.0 * p.kappa * w2)
-    return s.replace(gains=dict(ROTOR_ATTITUDE_GAINS, rho_n=smallest_moment / 50.0)).gains
+    rule = s.vehicle.gains("rbfnn-intsmc", rate_hz=s.rate_hz)
+    return s.replace(gains=rule).replace(gains=dict(gains or {})).gains
 
 
 def _spaces(episodes: Any) -> tuple[spaces.Box, spaces.Box]:

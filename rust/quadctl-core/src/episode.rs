@@ -16,15 +16,16 @@
 //!   of the paper's inner loop (`psi_r` the reference yaw), filtered by the command filter and
 //!   tracked by the IntSMC attitude law (eqs. 27-32) every control period.
 //!
-//! On a vehicle with rotors, `[T, tau]` goes through the flight computer's mixer
-//! ([`Actuators::commands`](crate::plant::Actuators::commands)) at the measured attitude. Nothing
+//! On a vehicle with rotors, `[T, tau]` goes through the flight computer's saturation-aware
+//! allocation ([`allocate`]: roll and pitch first, then thrust, yaw last) at the measured
+//! attitude, and in the attitude mode the axes it cuts hold their integrals (anti-windup). Nothing
 //! here allocates; every number comes from the inputs, so a reset with the same state and seed
 //! replays an episode bit for bit.
 
 use nalgebra::Vector3;
 
 use crate::closed_loop::{check_envelope, Flight};
-use crate::controller::{AttitudeLaw, AttitudeRef, CommandFilter, Gains, IntSmcAttitude};
+use crate::controller::{allocate, AttitudeLaw, AttitudeRef, CommandFilter, Gains, IntSmcAttitude};
 use crate::disturbance::Disturbances;
 use crate::dynamics::{attitude, EulerTrig, State};
 use crate::error::{positive, CoreError};
@@ -232,6 +233,8 @@ pub struct Episode {
     last_action: [f64; 4],
     inner: IntSmcAttitude,
     filters: [CommandFilter; 3],
+    /// The torque axes the allocation cut in the last period: their integrals hold.
+    hold: [bool; 3],
     terminated: bool,
     truncated: bool,
 }
@@ -253,6 +256,7 @@ impl Episode {
             last_action: cfg.hover_action(),
             inner: IntSmcAttitude::new(g),
             filters: [filter; 3],
+            hold: [false; 3],
             terminated: false,
             truncated: false,
         }
@@ -284,6 +288,7 @@ impl Episode {
         for f in &mut self.filters {
             f.reset();
         }
+        self.hold = [false; 3];
         self.terminated = false;
         self.truncated = false;
     }
@@ -361,15 +366,18 @@ impl Episode {
                     eta_d: Vector3::new(phi[1], theta[1], psi[1]),
                     eta_dd: Vector3::new(phi[2], theta[2], psi[2]),
                 };
-                let tau = self.inner.torque(&att, seen, &trig, p, h);
+                let tau = self.inner.torque(&att, seen, &trig, p, h, &self.hold);
                 [thrust, tau[0], tau[1], tau[2]]
             }
         };
-        let commands = match &cfg.flight.plant.actuators {
-            Some(a) => a.commands(&u, &trig, p),
-            None => [0.0; 4],
-        };
-        (u, commands)
+        match &cfg.flight.plant.actuators {
+            Some(a) => {
+                let out = allocate(a, p, &u, &trig);
+                self.hold = out.saturated_axes;
+                (out.control, out.rotor_commands)
+            }
+            None => (u, [0.0; 4]),
+        }
     }
 
     /// One policy step: `action` (clipped to `[-1, 1]`) held over `decimation` control periods.
