@@ -112,6 +112,46 @@ def test_a_python_object_around_the_core_controller_flies_the_built_in_flight_bi
     assert wrapped.resets == 2 and np.array_equal(again.state, mine.state)
 
 
+class WrappedForVehicle:
+    """A built-in controller for a vehicle with rotors behind a Python object."""
+
+    def __init__(self, name: str, vehicle: str, rate_hz: float) -> None:
+        self.c = quadctl.Controller(name, vehicle=vehicle, rate_hz=rate_hz)
+
+    def reset(self) -> None:
+        self.c.reset()
+
+    def update(self, t, state, setpoint):
+        return self.c.update(t, state, setpoint)
+
+
+def test_on_rotors_a_python_controller_goes_through_the_same_allocation_and_plant():
+    """SE3 for the Crazyflie, built in and behind a Python object: the wrapper's output is
+    allocated to the rotors once more, which changes it only by rounding."""
+    s = quadctl.scenario("crazyflie-helix").replace(duration=5.0)
+    built_in = quadctl.simulate(s, controller="se3")
+    mine = quadctl.simulate(s, controller=WrappedForVehicle("se3", "crazyflie", s.rate_hz))
+    assert built_in.completed and mine.completed
+    assert np.abs(mine.state - built_in.state).max() < 1e-9
+    assert np.abs(mine.rotor_commands - built_in.rotor_commands).max() < 1e-6  # rad/s, of ~1800
+    assert np.abs(mine.rotor_speeds - built_in.rotor_speeds).max() < 1e-6
+    v = quadctl.vehicle("crazyflie")
+    assert (mine.rotor_commands <= v.actuators.omega_max).all() and (mine.rotor_commands >= 0).all()
+
+
+def test_on_rotors_an_impossible_command_is_allocated_to_what_the_rotors_make():
+    s = quadctl.scenario("crazyflie-helix").replace(duration=0.01)
+    mg = s.params.m * s.params.g
+    r = quadctl.simulate(s, controller=Returns((mg, 1.0, 0.0, 0.0), k_bad=0))  # 1 N m of roll
+    v = quadctl.vehicle("crazyflie")
+    assert ((r.rotor_commands >= 0) & (r.rotor_commands <= v.actuators.omega_max)).all()
+    # The flight records what the rotors make: roll first, so two rotors at the top speed and
+    # two stopped, which also sets the thrust.
+    b, top = s.params.b, v.actuators.omega_max
+    assert 0 < r.control[0, 1] < 0.01 and r.control[0, 0] == pytest.approx(2 * b * top**2, rel=1e-9)
+    assert sorted(r.rotor_commands[0]) == pytest.approx([0.0, 0.0, top, top])
+
+
 def test_the_worked_example_reproduces_the_table_of_own_controller_md():
     pid = load_controller(CASCADED_PID)
     s = quadctl.scenario("paper-4.3")

@@ -83,8 +83,9 @@ class ControllerProtocol(Protocol):
     exactly as :meth:`quadctl.Controller.update` takes them. It returns ``[T, tau1, tau2, tau3]``
     (N, N m; the generalized torques of eq. 26, what a built-in controller outputs) as any 4
     numbers: a numpy array of shape ``(4,)``, a list or a tuple. The output is held over the
-    period (zero-order hold); on a vehicle with rotors the flight computer's mixer turns it into
-    rotor speed commands, as for the built-in controllers.
+    period (zero-order hold); on a vehicle with rotors it is allocated to the rotors as a
+    built-in controller's command is (saturation-aware: roll and pitch first, then thrust, yaw
+    last), and the flight records what the rotors can make.
 
     Optional: ``reset()`` (:class:`ResettableController`), called before every flight;
     ``attitude_reference``, the attitude command ``[phi_r, theta_r, psi_r]`` of the last update,

@@ -1,7 +1,8 @@
 //! Python controllers in the core's closed loop: any Python object with
 //! `update(t, state, setpoint) -> 4 values` (and optionally `reset()`) flies the Rust plant
 //! through `closed_loop::fly`, so its flight has the same plant, recording and metrics as a
-//! shipped controller's.
+//! shipped controller's; on a vehicle with rotors its output is allocated to them as a shipped
+//! controller's is (`controller::allocate`).
 //!
 //! The flight runs with the GIL released; [`PythonController::update`] takes it for the one call
 //! into Python of each control period and gives it back before the plant is stepped. What the
@@ -20,8 +21,9 @@ use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use quadctl_core::controller::guard::OUTPUT_NAMES;
-use quadctl_core::controller::{desired_rotation, euler_angles, Controller, Diagnostics};
-use quadctl_core::{Flight, RefSample, State};
+use quadctl_core::controller::{allocate, desired_rotation, euler_angles, Controller, Diagnostics};
+use quadctl_core::dynamics::{attitude, EulerTrig};
+use quadctl_core::{Actuators, Flight, QuadParams, RefSample, State};
 
 use crate::convert;
 use crate::errors::guarded;
@@ -50,7 +52,10 @@ pub struct PythonController {
     /// The object's name in messages (its class name).
     label: String,
     h: f64,
-    g: f64,
+    /// The vehicle as the controller knows it, for the feed-forward attitude and the allocation.
+    params: QuadParams,
+    /// The rotors the output is allocated to, on a plant that has them.
+    rotors: Option<Actuators>,
     /// Updates since the last reset: the control period of the next update.
     k: u64,
     diag: Diagnostics,
@@ -59,9 +64,9 @@ pub struct PythonController {
 }
 
 impl PythonController {
-    /// Wrap `obj` for a flight at control period `h` (s) with gravity `g` (m/s^2); `obj` must
-    /// have a callable `update`, and `reset`, if it has one, must be callable.
-    pub fn new(obj: &Bound<'_, PyAny>, h: f64, g: f64) -> PyResult<Self> {
+    /// Wrap `obj` for `flight`; `obj` must have a callable `update`, and `reset`, if it has
+    /// one, must be callable.
+    pub fn new(obj: &Bound<'_, PyAny>, flight: &Flight) -> PyResult<Self> {
         let label = label_of(obj);
         let update = obj.getattr("update").map_err(|_| {
             pyo3::exceptions::PyTypeError::new_err(format!(
@@ -89,8 +94,9 @@ impl PythonController {
             reset,
             reports_attitude: false,
             label,
-            h,
-            g,
+            h: flight.period(),
+            params: flight.params,
+            rotors: flight.plant.actuators,
             k: 0,
             diag: Diagnostics::default(),
             stop: None,
@@ -208,11 +214,21 @@ impl Controller for PythonController {
         if self.stop.is_some() {
             return [f64::NAN; 4];
         }
-        self.diag = feedforward_diagnostics(r, self.g);
+        self.diag = feedforward_diagnostics(r, self.params.g);
         match self.call_update(t, s, r) {
             Ok(u) => {
                 self.k += 1;
-                u
+                // The flight computer of the built-in controllers: on a vehicle with rotors,
+                // the saturation-aware allocation at the measured attitude, whose achievable
+                // command is what the flight records.
+                match &self.rotors {
+                    Some(a) => {
+                        let out = allocate(a, &self.params, &u, &EulerTrig::new(&attitude(s)));
+                        self.diag.rotor_commands = Some(out.rotor_commands);
+                        out.control
+                    }
+                    None => u,
+                }
             }
             Err(stop) => {
                 self.stop = Some(stop);
@@ -384,7 +400,7 @@ pub fn simulate_python<'py>(
     let flight: Flight = convert::flight(flight)?;
     let every = every(record_every)?;
     let cfg = metrics_config(metrics)?;
-    let mut c = PythonController::new(controller, flight.period(), flight.params.g)?;
+    let mut c = PythonController::new(controller, &flight)?;
     // Nothing sets it: a Python flight stops on Ctrl-C through `check_signals` in `update`.
     let abort = AtomicBool::new(false);
     let result = py.detach(|| {
