@@ -1,5 +1,6 @@
-//! Criterion benchmarks of the core: one `update` of each controller, one RK4 plant step, one
-//! closed-loop control period and a whole 40 s flight of the paper's Example 4.1.
+//! Criterion benchmarks of the core: one `update` (and one checked `try_update`) of each
+//! controller, one RK4 plant step, one closed-loop control period and a whole 40 s flight of
+//! the paper's Example 4.1.
 //!
 //! `cargo bench` takes about 45 s of measurement on two cores, after the build. The
 //! micro-benchmarks cycle through 64 consecutive mid-flight samples (from t = 12 s of Example
@@ -10,6 +11,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use quadctl_core::closed_loop::{check_envelope, Discard};
+use quadctl_core::disturbance::Disturbances;
 use quadctl_core::{
     fly, AnyController, Controller, ControllerKind, Flight, Gains, RefSample, State, Trajectory,
 };
@@ -96,9 +98,20 @@ fn mid_flight(kind: ControllerKind, flight: &Flight) -> (Loop, Vec<Sample>) {
 }
 
 fn bench_updates(c: &mut Criterion) {
-    let flight = Flight::paper_4_1();
+    let paper = Flight::paper_4_1();
+    // SE3 cannot hold Example 4.1's 5 N m roll step at 10 s (docs/controllers.md): it is timed
+    // at the same instant of the flight without the steps.
+    let undisturbed = Flight {
+        disturbances: Disturbances::default(),
+        ..paper
+    };
     let mut group = c.benchmark_group("update");
     for kind in ControllerKind::ALL {
+        let flight = if kind == ControllerKind::Se3 {
+            undisturbed
+        } else {
+            paper
+        };
         let (snapshot, samples) = mid_flight(kind, &flight);
         let mut i = 0;
         // Each batch starts from the controller as it was at 12 s, so its integrators and
@@ -110,6 +123,29 @@ fn bench_updates(c: &mut Criterion) {
                     let x = &samples[i % SAMPLES];
                     i += 1;
                     black_box(ctrl.update(black_box(x.t), black_box(&x.s), black_box(&x.r)))
+                },
+                BatchSize::SmallInput,
+            )
+        });
+    }
+    group.finish();
+    // The same with the guard: input checks, a copy of the controller, output and state checks.
+    let mut group = c.benchmark_group("try_update");
+    for kind in ControllerKind::ALL {
+        let flight = if kind == ControllerKind::Se3 {
+            undisturbed
+        } else {
+            paper
+        };
+        let (snapshot, samples) = mid_flight(kind, &flight);
+        let mut i = 0;
+        group.bench_function(kind.name(), |b| {
+            b.iter_batched_ref(
+                || snapshot.ctrl.clone(),
+                |ctrl| {
+                    let x = &samples[i % SAMPLES];
+                    i += 1;
+                    black_box(ctrl.try_update(black_box(x.t), black_box(&x.s), black_box(&x.r)))
                 },
                 BatchSize::SmallInput,
             )

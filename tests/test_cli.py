@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+import quadctl
 from quadctl.cli import main
 
 
@@ -41,10 +42,37 @@ def test_run_a_users_file_with_the_reference_backend(tmp_path):
     assert doc["backend"] == "reference" and doc["status"] == "completed"
 
 
+def test_run_flies_se3_and_reports_a_divergence(tmp_path, capsys):
+    """``--controller se3`` on a shipped scenario: SE3 loses the paper's 5 N m roll step at 10 s
+    (docs/controllers.md), and the run says so and still writes the data up to then."""
+    assert main(["run", "paper-4.3", "--controller", "se3", "--out", str(tmp_path)]) == 0
+    assert "se3: diverged" in capsys.readouterr().err
+    doc = json.loads((tmp_path / "paper-4.3_se3.json").read_text())
+    assert doc["controller"] == "se3" and doc["status"] == "diverged" and 10.0 < doc["t_end"] < 10.12
+    assert np.load(tmp_path / "paper-4.3_se3.npz")["state"].shape[0] == round(doc["t_end"] * 1000) + 1
+
+
+def test_run_csv_writes_every_sample(tmp_path):
+    import quadctl
+    from quadctl.io import load_csv
+    from quadctl.scenario_files import scenario_to_toml
+
+    s = quadctl.scenario("paper-4.1").replace(name="short", duration=0.5, disturbances=quadctl.Disturbances())
+    (tmp_path / "short.toml").write_text(scenario_to_toml(s))
+    assert main(["run", str(tmp_path / "short.toml"), "--csv", "--out", str(tmp_path / "out")]) == 0
+    back = load_csv(tmp_path / "out" / "short_rbfnn-intsmc.csv")
+    data = np.load(tmp_path / "out" / "short_rbfnn-intsmc.npz")
+    assert np.array_equal(back["t"], data["t"]) and len(back["t"]) == 501
+    assert np.array_equal(back["psid"], data["state"][:, 11])
+    assert np.array_equal(back["tau1"], data["control"][:, 1])
+
+
 def test_scenarios_lists_what_ships(capsys):
     assert main(["scenarios"]) == 0
     out = capsys.readouterr().out
-    assert [line.split()[0] for line in out.splitlines()] == ["paper-4.1", "paper-4.2", "paper-4.3"]
+    names = [line.split()[0] for line in out.splitlines()]
+    assert names == list(quadctl.scenarios())
+    assert {"paper-4.1", "paper-4.2", "paper-4.3", "crazyflie-helix", "hummingbird-wind"} <= set(names)
 
 
 def test_errors_are_messages_not_tracebacks(tmp_path, capsys):

@@ -39,7 +39,10 @@ S = quadctl.scenario("paper-4.1")
         (lambda: quadctl.Controller("rbfnn-intsmc", rate_hz=float("inf")), r"rate_hz must be finite and > 0"),
         (lambda: quadctl.Controller("rbfnn-intsmc", rate_hz="fast"), r"rate_hz must be a number"),
         (lambda: quadctl.Controller().update(0.0, np.zeros(11), np.zeros(12)), r"state must have 12 values, got 11"),
-        (lambda: quadctl.Controller().update(0.0, np.zeros(12), np.zeros(3)), r"reference must have 12 values, got 3"),
+        (lambda: quadctl.Controller().update(0.0, np.zeros(12), np.zeros(3)), r"setpoint must have 12 values, got 3"),
+        (lambda: quadctl.Controller().update(0.0, np.full(12, np.nan), np.zeros(12)), r"state\[0\] \(x\) is nan"),
+        (lambda: quadctl.Controller().update(np.inf, np.zeros(12), np.zeros(12)), r"t is inf"),
+        (lambda: quadctl.setpoint("paper-4.1", 0.0), r"setpoint needs a Harmonic, a Waypoints, a Scenario"),
         (lambda: quadctl.Controller().update(0.0, "state", np.zeros(12)), r"state must be a sequence of 12"),
         (lambda: quadctl.dynamics.mass_matrix([0.1, 0.2]), r"eta must have 3 values, got 2"),
         (lambda: quadctl.dynamics.state_derivative(0, np.zeros(12), 1.0, [0, 0]), r"tau must have 3 values"),
@@ -49,6 +52,45 @@ S = quadctl.scenario("paper-4.1")
 def test_bad_input_raises_a_named_parameter_error(make, match):
     with pytest.raises(ParameterError, match=match):
         make()
+
+
+SE3_GAINS = ("se3_kp_xy", "se3_kp_z", "se3_kd_xy", "se3_kd_z", "se3_kr", "se3_kw")
+
+
+@pytest.mark.parametrize("field", SE3_GAINS)
+@pytest.mark.parametrize(
+    ("value", "match"),
+    [
+        (0.0, "must be > 0"),
+        (-544.0, "must be > 0"),
+        (float("nan"), "must be finite"),
+        (float("inf"), "must be finite"),
+        ("stiff", "must be a real number"),
+    ],
+)
+def test_bad_se3_gains_are_named(field, value, match):
+    with pytest.raises(ParameterError, match=rf"Gains\.{field} {match}"):
+        quadctl.Gains(**{field: value})
+    with pytest.raises(ParameterError, match=rf"Gains\.{field} {match}"):
+        S.replace(gains={field: value})
+
+
+@pytest.mark.parametrize("field", SE3_GAINS)
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("-inf")])
+def test_the_core_checks_se3_gains_on_its_own(field, value):
+    """Gains dictionaries that bypass the dataclass, to a flight and to a controller."""
+    from quadctl._bridge import flight_config, gains_config, params_config
+
+    gains = gains_config(S.gains)
+    gains[field] = value
+    message = rf"gains\.{field} must be finite and > 0"
+    with pytest.raises(ParameterError, match=message):
+        quadctl._core.simulate(flight_config(S), gains, "se3")
+    with pytest.raises(ParameterError, match=message):
+        quadctl._core.Controller("se3", params_config(S.params), gains, 500.0)
+    # Every controller validates every gain, used or not.
+    with pytest.raises(ParameterError, match=message):
+        quadctl._core.simulate(flight_config(S), gains, "rbfnn-intsmc")
 
 
 def test_parameter_error_is_a_value_error():
@@ -86,11 +128,29 @@ def test_a_panic_in_the_core_arrives_as_an_exception():
     assert quadctl.simulate(S.replace(duration=0.1, disturbances=quadctl.Disturbances())).completed
 
 
+SLOW = {"filter_wn": 80.0}
+"""The paper's gains with the command filter slowed to pass the rate check at 100 Hz."""
+
+
+def test_gains_unstable_at_the_rate_are_refused_naming_gain_limit_and_rate():
+    s = S.replace(duration=1.0, rate_hz=100.0, substeps=4, disturbances=quadctl.Disturbances())
+    with pytest.raises(
+        quadctl.ParameterError,
+        match=r"gains.filter_wn is too large for rate_hz = 100: .* = 1\.0000 must be below 0\.8284",
+    ):
+        quadctl.simulate(s)
+    with pytest.raises(quadctl.ParameterError, match=r"gains.k_w is too large for rate_hz = 40: gain \* h = 2\.5"):
+        quadctl.Controller("pd-intsmc", rate_hz=40.0, gains=quadctl.Gains(filter_wn=10.0))
+    with pytest.raises(quadctl.ParameterError, match=r"gains.se3_kw is too large for rate_hz = 10: gain \* h = 4\.664"):
+        quadctl.Controller("se3", rate_hz=10.0)
+
+
 @pytest.mark.parametrize("backend", quadctl.BACKENDS)
 def test_a_diverging_flight_ends_with_status_and_data(backend):
-    """Too slow a control rate for the attitude gains (k_w h = 1): the flight leaves the
-    envelope after 0.13 s and stops there, with finite data up to then."""
-    s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4)
+    """Too slow a control rate for the attitude gains (k_w h = 1, stable on its own, but not
+    with the plant and the filter at 80 rad/s): the flight leaves the envelope after 0.18 s and
+    stops there, with finite data up to then."""
+    s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4, gains=SLOW)
     r = quadctl.simulate(s, backend=backend)
     assert r.status == "diverged" and not r.completed
     assert 0 < r.t_end < 5.0 and r.t[-1] == r.t_end
@@ -100,8 +160,8 @@ def test_a_diverging_flight_ends_with_status_and_data(backend):
 
 
 def test_diverged_flights_agree_between_backends():
-    s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4)
+    s = S.replace(duration=5.0, disturbances=quadctl.Disturbances(), rate_hz=100.0, substeps=4, gains=SLOW)
     a = quadctl.simulate(s)
     b = quadctl.simulate(s, backend="reference")
-    assert a.t_end == b.t_end == pytest.approx(0.13) and len(a.t) == len(b.t) == 14
+    assert a.t_end == b.t_end == pytest.approx(0.18) and len(a.t) == len(b.t) == 19
     assert np.abs(a.state - b.state).max() < 1e-8

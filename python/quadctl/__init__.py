@@ -7,6 +7,8 @@ Start with::
     import quadctl
     result = quadctl.simulate(quadctl.scenario("paper-4.1"), controller="rbfnn-intsmc")
     print(result.metrics["pos_rms_total"])
+
+``controller=`` also takes a controller of your own written in Python (docs/own-controller.md).
 """
 
 from __future__ import annotations
@@ -16,20 +18,25 @@ from ._core import __version__
 from .controller import Controller
 from .errors import InternalError, ParameterError, QuadctlError, ScenarioError
 from .params import Gains, QuadParams
+from .python_controllers import ControllerOutputError, ControllerProtocol
 from .result import SimResult
-from .scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
+from .scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Sensors, Waypoints, Wind
 from .scenario_files import builtin_scenario as scenario
 from .scenario_files import builtin_scenarios as scenarios
 from .scenario_files import load_scenario
 from .simulate import BACKENDS, CONTROLLERS, simulate
-from .trajectories import sample_reference
+from .trajectories import sample_reference, setpoint
+from .vehicles import Actuators, Vehicle, vehicle, vehicles
 
 __all__ = [
     "__version__",
+    "Actuators",
     "Axis",
     "BACKENDS",
     "CONTROLLERS",
     "Controller",
+    "ControllerOutputError",
+    "ControllerProtocol",
     "Disturbances",
     "Gains",
     "Harmonic",
@@ -40,8 +47,11 @@ __all__ = [
     "QuadctlError",
     "Scenario",
     "ScenarioError",
+    "Sensors",
     "SimResult",
+    "Vehicle",
     "Waypoints",
+    "Wind",
     "batch",
     "dynamics",
     "metrics",
@@ -50,5 +60,8 @@ __all__ = [
     "sample_reference",
     "scenario",
     "scenarios",
+    "setpoint",
     "simulate",
+    "vehicle",
+    "vehicles",
 ]

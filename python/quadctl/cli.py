@@ -13,24 +13,18 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .errors import QuadctlError
-from .scenario import Scenario
+from .scenario_files import resolve_scenario
 from .simulate import BACKENDS, CONTROLLERS
 
-__all__ = ["main"]
+__all__ = ["main", "EXIT_INTERRUPTED"]
 
-
-def resolve_scenario(name_or_path: str) -> Scenario:
-    """A shipped scenario by name, or a user's TOML file by path."""
-    from .scenario_files import builtin_scenario, load_scenario
-
-    if name_or_path.endswith(".toml") or Path(name_or_path).is_file():
-        return load_scenario(name_or_path)
-    return builtin_scenario(name_or_path)
+EXIT_INTERRUPTED = 130
+"""Exit status after Ctrl-C (128 + SIGINT, as shells report it; ``quadctl sweep`` too)."""
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from . import plot
-    from .io import save_arrays, save_metrics
+    from .io import save_arrays, save_csv, save_metrics
     from .metrics import metrics_table
     from .simulate import simulate
 
@@ -38,25 +32,46 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results = []
-    for controller in args.controller:
+    for name in args.controller:
+        controller = _controller(name)
         r = simulate(scenario, controller=controller, backend=args.backend)
-        stem = f"{scenario.name}_{controller}"
+        stem = f"{scenario.name}_{r.controller}"
         save_arrays(r, out / f"{stem}.npz")
         save_metrics(r, out / f"{stem}.json")
+        if args.csv:
+            save_csv(r, out / f"{stem}.csv")
         if not r.completed:
-            print(f"{controller}: {r.status} - {r.message}", file=sys.stderr)
+            print(f"{r.controller}: {r.status} - {r.message}", file=sys.stderr)
         results.append(r)
     figures = plot.save_figures(results, out, prefix=f"{scenario.name}")
     print(metrics_table(results))
-    print(f"\nwrote {2 * len(results)} data files and {len(figures)} figures to {out}")
+    print(f"\nwrote {(3 if args.csv else 2) * len(results)} data files and {len(figures)} figures to {out}")
     return 0
+
+
+def _controller(name: str) -> object:
+    """A built-in controller's name, or the class, factory or object that ``module:Class`` names."""
+    if ":" not in name:
+        return name
+    from .python_controllers import load_controller
+
+    return load_controller(name)
+
+
+def _controller_arg(name: str) -> str:
+    """``--controller``: a built-in name or ``module:Class`` / ``file.py:Class`` (loaded later)."""
+    if name in CONTROLLERS or ":" in name:
+        return name
+    raise argparse.ArgumentTypeError(
+        f"invalid choice: {name!r} (choose from {', '.join(CONTROLLERS)}, or give module:Class for your own)"
+    )
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     from .scenario_files import builtin_scenarios
 
     for name, description in builtin_scenarios().items():
-        print(f"{name:12s} {description}")
+        print(f"{name:20s} {description}")
     return 0
 
 
@@ -64,6 +79,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     reproduce(Path(args.out), progress=not args.quiet, doc=Path(args.update_doc) if args.update_doc else None)
+    return 0
+
+
+def _cmd_real_vehicles(args: argparse.Namespace) -> int:
+    from .real_vehicles import write_report
+
+    write_report(Path(args.out), doc=Path(args.update_doc) if args.update_doc else None, progress=not args.quiet)
     return 0
 
 
@@ -82,11 +104,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--controller",
         action="append",
-        choices=CONTROLLERS,
-        help="controller to fly (repeat to compare; default rbfnn-intsmc)",
+        type=_controller_arg,
+        metavar="NAME|module:Class",
+        help=f"controller to fly: {', '.join(CONTROLLERS)}, or your own as module:Class or file.py:Class "
+        "(docs/own-controller.md); repeat to compare; default rbfnn-intsmc",
     )
     run.add_argument("--backend", choices=BACKENDS, default="rust")
     run.add_argument("--out", default="out", help="output folder (default ./out)")
+    run.add_argument("--csv", action="store_true", help="also write every sample of each flight as a .csv file")
     run.set_defaults(func=_cmd_run)
 
     sc = sub.add_parser("scenarios", help="list the shipped scenarios")
@@ -98,11 +123,23 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--update-doc", metavar="MD", help="also refresh the generated block of this Markdown file")
     rep.set_defaults(func=_cmd_reproduce)
 
+    rv = sub.add_parser("real-vehicles", help="every controller on every real-vehicle scenario (table, figures)")
+    rv.add_argument("--out", default="real-vehicles", help="output folder (default ./real-vehicles)")
+    rv.add_argument("--quiet", action="store_true", help="no output but the files")
+    rv.add_argument("--update-doc", metavar="MD", help="also refresh the generated block of this Markdown file")
+    rv.set_defaults(func=_cmd_real_vehicles)
+
     sw = sub.add_parser("sweep", help="Monte Carlo sweep of a scenario")
     sw.add_argument("scenario", help="a shipped scenario name or a .toml file")
     sw.add_argument("--n", type=int, required=True, help="number of flights")
     sw.add_argument("--workers", type=int, default=None, help="threads (default: all cores)")
-    sw.add_argument("--controller", action="append", choices=CONTROLLERS)
+    sw.add_argument(
+        "--controller",
+        action="append",
+        type=_controller_arg,
+        metavar="NAME|module:Class",
+        help="controller to sweep (repeat to compare), as for 'quadctl run'",
+    )
     sw.add_argument("--seed", type=int, default=0)
     sw.add_argument("--vary", action="append", default=[], help="NAME=SPEC, e.g. params.m=uniform:0.6:0.9")
     sw.add_argument("--out", default="sweep", help="output folder (default ./sweep)")
@@ -119,6 +156,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except QuadctlError as e:
         print(f"quadctl: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"quadctl {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import ParameterError
+from .scenario_files import resolve_scenario
 
 __all__ = ["parse_vary", "run_sweep", "SUMMARY_METRICS"]
 
@@ -45,29 +48,46 @@ def _summary(table: dict[str, np.ndarray], key: str) -> str:
 
 
 def run_sweep(args: argparse.Namespace) -> int:
+    """The ``quadctl sweep`` command; after Ctrl-C it prints one line and returns 130, the
+    finished chunks staying on disk for the same command to resume."""
     from . import batch, plot
-    from .cli import resolve_scenario
 
     scenario = resolve_scenario(args.scenario)
     vary = parse_vary(args.vary)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results = {}
-    for controller in args.controller or ["rbfnn-intsmc"]:
-        r = batch.monte_carlo(
-            scenario,
-            args.n,
-            vary=vary,
-            seed=args.seed,
-            workers=args.workers,
-            controller=controller,
-            out_dir=out / "chunks" / controller,
-            progress=True,
-        )
-        r.to_csv(out / f"{scenario.name}_{controller}.csv")
-        results[controller] = r
+    for name in args.controller or ["rbfnn-intsmc"]:
+        controller: object = name
+        if ":" in name:  # your own controller, module:Class (docs/own-controller.md)
+            from .python_controllers import controller_label, load_controller
+
+            controller = load_controller(name)
+            name = controller_label(controller)
+        chunks = out / "chunks" / name
+        try:
+            r = batch.monte_carlo(
+                scenario,
+                args.n,
+                vary=vary,
+                seed=args.seed,
+                workers=args.workers,
+                controller=controller,
+                out_dir=chunks,
+                progress=True,
+            )
+        except KeyboardInterrupt:
+            done = len(list(chunks.glob("chunk_*.json")))
+            print(
+                f"quadctl sweep: interrupted; {done} finished chunks are kept in {chunks}, "
+                "run the same command again to resume",
+                file=sys.stderr,
+            )
+            return 128 + signal.SIGINT  # what a shell reports after Ctrl-C
+        r.to_csv(out / f"{scenario.name}_{name}.csv")
+        results[name] = r
         failed = len(r.failed)
-        print(f"\n{controller}: {len(r)} flights, {failed} did not complete")
+        print(f"\n{name}: {len(r)} flights, {failed} did not complete")
         for key in SUMMARY_METRICS:
             print("  " + _summary(r.table, key))
         if failed:

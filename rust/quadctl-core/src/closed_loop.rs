@@ -5,13 +5,15 @@
 
 use nalgebra::Vector3;
 
-use crate::controller::{Controller, Diagnostics};
+use crate::controller::guard::check_inputs;
+use crate::controller::{Controller, Diagnostics, Fault};
 use crate::disturbance::Disturbances;
-use crate::dynamics::{External, HeldInput, State};
+use crate::dynamics::{attitude, EulerTrig, External, HeldInput, State};
 use crate::error::{finite, positive, CoreError};
 use crate::integrator::rk4_substeps;
 use crate::math::round;
 use crate::params::QuadParams;
+use crate::plant::{Plant, PlantConfig, PlantState};
 use crate::trajectory::{AnyTrajectory, Trajectory};
 
 /// Most control periods one flight may have (1e8: over a day at 1 kHz).
@@ -20,6 +22,7 @@ pub const MAX_STEPS: u64 = 100_000_000;
 /// Everything a flight needs except the controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Flight {
+    /// The vehicle as the controller knows it (the plant adds `plant.payload` to its mass).
     pub params: QuadParams,
     pub trajectory: AnyTrajectory,
     pub initial_state: State,
@@ -30,6 +33,8 @@ pub struct Flight {
     /// RK4 steps per control period.
     pub substeps: usize,
     pub duration: f64,
+    /// Rotors, air, payload and sensors; the default is the paper's ideal plant.
+    pub plant: PlantConfig,
 }
 
 impl Flight {
@@ -48,6 +53,8 @@ impl Flight {
                 reason: "must be an integer in [1, 1000]",
             });
         }
+        self.plant
+            .validate(1.0 / (self.rate_hz * self.substeps as f64))?;
         let steps = round(self.duration * self.rate_hz);
         if !(1.0..=MAX_STEPS as f64).contains(&steps) {
             return Err(CoreError::OutOfRange {
@@ -82,7 +89,19 @@ impl Flight {
             rate_hz: 1000.0,
             substeps: 1,
             duration: 40.0,
+            plant: PlantConfig::default(),
         }
+    }
+
+    /// The plant this flight flies: the vehicle with the payload, rotors, air and sensors.
+    pub fn plant(&self) -> Plant {
+        Plant::new(
+            &self.params,
+            &self.plant,
+            self.uncertainty,
+            self.period(),
+            self.substeps,
+        )
     }
 
     /// Control periods `N = round(duration * rate_hz)`; a flight records `N + 1` samples.
@@ -95,8 +114,9 @@ impl Flight {
         1.0 / self.rate_hz
     }
 
-    /// Integrate the plant over control period `k` (from `t = k h`) under control `u` and the
-    /// disturbance force/torque held over the period.
+    /// Integrate the paper's ideal plant (the rigid body of `params`, `T` and `tau` applied
+    /// exactly; [`Flight::plant`] is the whole plant) over control period `k` (from `t = k h`)
+    /// under control `u` and the disturbance force/torque held over the period.
     pub fn plant_step(
         &self,
         s: &State,
@@ -166,7 +186,13 @@ pub fn check_envelope(s: &State) -> Option<Violation> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
     Completed,
+    /// The state left the flight envelope, or the control output became non-finite.
     Diverged,
+    /// The controller's input became non-finite, or its update left an internal state
+    /// non-finite (see [`Outcome::fault`]); the sample is not recorded.
+    Faulted,
+    /// The recorder asked to stop ([`Recorder::keep_going`]), e.g. on Ctrl-C.
+    Interrupted,
 }
 
 /// The end of a flight: status, the time of the last recorded sample, how many samples were
@@ -177,8 +203,11 @@ pub struct Outcome {
     pub t_end: f64,
     pub samples: u64,
     pub violation: Option<Violation>,
-    /// Time at which the violating state was reached (for `Diverged`).
+    /// Time at which the violating state was reached (for `Diverged`), or of the refused
+    /// update (for `Faulted`).
     pub t_violation: f64,
+    /// What the controller's guard found (for `Faulted`).
+    pub fault: Option<Fault>,
 }
 
 /// One recorded sample of a flight.
@@ -194,12 +223,31 @@ pub struct Sample<'a> {
     pub diagnostics: &'a Diagnostics,
     /// Noise (N, N m) applied over the period that starts here (zero at the last sample).
     pub noise: [f64; 6],
+    /// The rotors, on a plant that has them.
+    pub rotors: Option<RotorSample>,
+}
+
+/// The rotors at one sample: commanded speeds (from this sample on) and actual speeds (rad/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotorSample {
+    pub commands: [f64; 4],
+    pub speeds: [f64; 4],
 }
 
 /// Receives every sample of a flight, in order.
 pub trait Recorder {
     fn record(&mut self, sample: &Sample<'_>);
+    /// Asked every [`STOP_CHECK_PERIODS`] control periods: `false` ends the flight with status
+    /// `Interrupted` (the samples so far are kept). The default never stops.
+    #[inline]
+    fn keep_going(&self) -> bool {
+        true
+    }
 }
+
+/// How often (in control periods) a flight asks its recorder whether to go on: about 0.5 ms
+/// of computation for the proposed controller.
+pub const STOP_CHECK_PERIODS: u64 = 1024;
 
 /// A recorder that keeps nothing (for timing and for loops that only need the outcome).
 pub struct Discard;
@@ -214,18 +262,27 @@ impl<A: Recorder, B: Recorder> Recorder for (A, B) {
         self.0.record(sample);
         self.1.record(sample);
     }
+    #[inline]
+    fn keep_going(&self) -> bool {
+        self.0.keep_going() && self.1.keep_going()
+    }
 }
 
 /// Fly `flight` with `controller` (reset first), sending every sample to `recorder`.
 ///
-/// The controller must have been built for the flight's control rate (its integrators and
-/// filter advance by their own period at every update); otherwise nothing is flown and the
-/// error names `rate_hz`.
+/// The flight is validated first ([`Flight::validate`]), and the controller must have been
+/// built for the flight's control rate (its integrators and filter advance by their own period
+/// at every update); otherwise nothing is flown and the error names the field.
+///
+/// Every update is guarded (`controller::guard`): a non-finite controller input, or an update
+/// that leaves a non-finite internal state, ends the flight with status `Faulted` and the
+/// samples up to then.
 pub fn fly<C: Controller, R: Recorder>(
     flight: &Flight,
     controller: &mut C,
     recorder: &mut R,
 ) -> Result<Outcome, CoreError> {
+    let flight = &flight.validate()?;
     let h = flight.period();
     if controller.period() != h {
         return Err(CoreError::OutOfRange {
@@ -244,13 +301,28 @@ fn fly_checked<C: Controller, R: Recorder>(
 ) -> Outcome {
     let n = flight.steps();
     let h = flight.period();
-    let mut s = flight.initial_state;
+    let plant = flight.plant();
+    let sensors = flight.plant.sensors;
+    let actuators = flight.plant.actuators;
+    let mut x: PlantState = plant.initial(&flight.initial_state);
+    let mut previous = flight.initial_state;
     controller.reset();
     let mut k: u64 = 0;
     loop {
         let t = k as f64 * h;
         let r = flight.trajectory.sample(t);
-        let u = controller.update(t, &s, &r);
+        if k.is_multiple_of(STOP_CHECK_PERIODS) && !recorder.keep_going() {
+            return stopped(Status::Interrupted, k, h, t, None);
+        }
+        let seen = if sensors.is_perfect() {
+            x.body
+        } else {
+            sensors.measure(k, &x.body, &previous)
+        };
+        if let Err(fault) = check_inputs(t, &seen, &r) {
+            return stopped(Status::Faulted, k, h, t, Some(fault));
+        }
+        let u = controller.update(t, &seen, &r);
         if u.iter().any(|x| !x.is_finite()) {
             return diverged(
                 k,
@@ -263,6 +335,33 @@ fn fly_checked<C: Controller, R: Recorder>(
                 },
             );
         }
+        if let Some(state) = controller.nonfinite_state() {
+            return stopped(
+                Status::Faulted,
+                k,
+                h,
+                t,
+                Some(Fault::NonFiniteState { state }),
+            );
+        }
+        // The flight computer's mixer turns [T, tau] into rotor commands at the attitude it
+        // sees; without motor lag (and at the start) the rotors are at their commands.
+        let allocated = controller.diagnostics().rotor_commands;
+        let rotors = actuators.map(|a| {
+            // A controller that allocates gives its rotor commands; otherwise the flight
+            // computer's mixer makes them from [T, tau].
+            let commands = match allocated {
+                Some(c) => a.clip(&c),
+                None => a.commands(&u, &EulerTrig::new(&attitude(&seen)), &flight.params),
+            };
+            if a.motor_tau == 0.0 || k == 0 {
+                x.rotor_speeds = commands;
+            }
+            RotorSample {
+                commands,
+                speeds: x.rotor_speeds,
+            }
+        });
         let noise = if k < n {
             flight.disturbances.noise_at(k)
         } else {
@@ -272,7 +371,7 @@ fn fly_checked<C: Controller, R: Recorder>(
         recorder.record(&Sample {
             k,
             t,
-            state: &s,
+            state: &x.body,
             reference: [
                 r.pos[0],
                 r.pos[1],
@@ -290,6 +389,7 @@ fn fly_checked<C: Controller, R: Recorder>(
             control: u,
             diagnostics: d,
             noise,
+            rotors,
         });
         if k == n {
             return Outcome {
@@ -298,11 +398,14 @@ fn fly_checked<C: Controller, R: Recorder>(
                 samples: k + 1,
                 violation: None,
                 t_violation: f64::NAN,
+                fault: None,
             };
         }
         let (force, torque) = flight.disturbances.at(t, &noise);
-        s = flight.plant_step(&s, k, &u, force, torque);
-        if let Some(v) = check_envelope(&s) {
+        let commands = rotors.map(|r| r.commands).unwrap_or([0.0; 4]);
+        previous = x.body;
+        x = plant.step(&x, k, &u, &commands, force, torque);
+        if let Some(v) = check_envelope(&x.body) {
             return diverged(k + 1, h, t, v);
         }
         k += 1;
@@ -324,6 +427,19 @@ fn diverged(samples: u64, h: f64, t_last: f64, v: Violation) -> Outcome {
         } else {
             samples as f64 * h
         },
+        fault: None,
+    }
+}
+
+/// A flight stopped before the update at sample `k` (time `t`): `k` samples were recorded.
+fn stopped(status: Status, k: u64, h: f64, t: f64, fault: Option<Fault>) -> Outcome {
+    Outcome {
+        status,
+        t_end: if k == 0 { 0.0 } else { (k - 1) as f64 * h },
+        samples: k,
+        violation: None,
+        t_violation: t,
+        fault,
     }
 }
 
@@ -382,7 +498,7 @@ mod tests {
     fn a_diverging_flight_stops_with_its_time() {
         let flight = paper_4_1();
         let gains = Gains {
-            kv: 1e6,
+            rho_n: 1e5,
             ..Gains::default()
         };
         let mut c =
@@ -415,6 +531,149 @@ mod tests {
         let err = fly(&flight, &mut c, &mut rec).unwrap_err();
         assert_eq!(err.field(), "rate_hz");
         assert_eq!(rec.samples, 0);
+    }
+
+    #[test]
+    fn fly_validates_its_flight() {
+        let flight = Flight {
+            substeps: 0,
+            ..paper_4_1()
+        };
+        let mut c = AnyController::new(
+            ControllerKind::PdIntSmc,
+            &flight.params,
+            &Gains::default(),
+            1000.0,
+        )
+        .unwrap();
+        let mut rec = Errors {
+            max_after: 0.0,
+            samples: 0,
+        };
+        assert_eq!(
+            fly(&flight, &mut c, &mut rec).unwrap_err().field(),
+            "substeps"
+        );
+        assert_eq!(rec.samples, 0);
+    }
+
+    fn rbfnn(flight: &Flight) -> AnyController {
+        AnyController::new(
+            ControllerKind::RbfnnIntSmc,
+            &flight.params,
+            &Gains::default(),
+            flight.rate_hz,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_non_finite_reference_ends_the_flight_as_faulted() {
+        // A valid trajectory whose acceleration overflows: omega^2 a = -inf.
+        let mut harmonic = crate::trajectory::Harmonic::paper_4_1();
+        harmonic.omega = 1e200;
+        let flight = Flight {
+            trajectory: AnyTrajectory::Harmonic(harmonic),
+            ..paper_4_1()
+        };
+        let mut rec = Errors {
+            max_after: 0.0,
+            samples: 0,
+        };
+        let out = fly(&flight, &mut rbfnn(&flight), &mut rec).unwrap();
+        assert_eq!(
+            (out.status, out.samples, rec.samples),
+            (Status::Faulted, 0, 0)
+        );
+        let fault = out.fault.unwrap();
+        assert_eq!(fault.to_string(), "reference[6] (xdd_r) is -inf");
+    }
+
+    /// A controller whose network weights turn NaN at update `at` (a stand-in for a numerical
+    /// bug the guard must catch).
+    #[derive(Clone)]
+    struct Poisoned {
+        inner: AnyController,
+        updates: u64,
+        at: u64,
+    }
+    impl Controller for Poisoned {
+        fn reset(&mut self) {
+            self.inner.reset();
+            self.updates = 0;
+        }
+        fn update(&mut self, t: f64, s: &State, r: &crate::trajectory::RefSample) -> [f64; 4] {
+            let u = self.inner.update(t, s, r);
+            self.updates += 1;
+            if self.updates == self.at {
+                if let AnyController::Rbfnn(h) = &mut self.inner {
+                    h.position.net.weights[(0, 0)] = f64::NAN;
+                }
+            }
+            u
+        }
+        fn diagnostics(&self) -> &Diagnostics {
+            self.inner.diagnostics()
+        }
+        fn period(&self) -> f64 {
+            self.inner.period()
+        }
+        fn nonfinite_state(&self) -> Option<&'static str> {
+            self.inner.nonfinite_state()
+        }
+    }
+
+    #[test]
+    fn a_non_finite_internal_state_ends_the_flight_with_its_data() {
+        let flight = paper_4_1();
+        let mut c = Poisoned {
+            inner: rbfnn(&flight),
+            updates: 0,
+            at: 6,
+        };
+        let mut rec = Errors {
+            max_after: 0.0,
+            samples: 0,
+        };
+        let out = fly(&flight, &mut c, &mut rec).unwrap();
+        // Updates 1..5 were recorded; the sixth left NaN weights behind and was not.
+        assert_eq!(
+            (out.status, out.samples, rec.samples),
+            (Status::Faulted, 5, 5)
+        );
+        assert_eq!(out.t_end, 4e-3);
+        assert_eq!(
+            out.fault,
+            Some(Fault::NonFiniteState {
+                state: "network weights"
+            })
+        );
+    }
+
+    struct StopAfter(u64);
+    impl Recorder for StopAfter {
+        fn record(&mut self, _: &Sample<'_>) {
+            self.0 = self.0.saturating_sub(1);
+        }
+        fn keep_going(&self) -> bool {
+            self.0 > 0
+        }
+    }
+
+    #[test]
+    fn a_recorder_can_stop_the_flight() {
+        let flight = paper_4_1();
+        let mut rec = (
+            Errors {
+                max_after: 0.0,
+                samples: 0,
+            },
+            StopAfter(3000),
+        );
+        let out = fly(&flight, &mut rbfnn(&flight), &mut rec).unwrap();
+        // Asked at k = 0, 1024, 2048, 3072: the first "no" comes at 3072.
+        assert_eq!(out.status, Status::Interrupted);
+        assert_eq!((out.samples, rec.0.samples), (3072, 3072));
     }
 
     #[test]

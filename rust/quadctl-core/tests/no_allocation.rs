@@ -1,5 +1,6 @@
 //! The control step and the closed loop never touch the heap: a counting global allocator
-//! sees zero allocations during 10,000 controller updates and during a whole flight.
+//! sees zero allocations during 10,000 controller updates (checked or not, refused or not)
+//! and during a whole flight.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -7,6 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use quadctl_core::closed_loop::{fly, Discard};
 use quadctl_core::disturbance::{Disturbances, NoiseConfig};
+use quadctl_core::plant::{Air, PlantConfig, SensorNoise, Sensors, Wind};
 use quadctl_core::trajectory::{Harmonic, Waypoints};
 use quadctl_core::{
     AnyController, AnyTrajectory, Controller, ControllerKind, Flight, Gains, QuadParams, State,
@@ -72,6 +74,40 @@ fn paper_flight(trajectory: AnyTrajectory, noise: bool) -> Flight {
         rate_hz: 1000.0,
         substeps: 2,
         duration: 12.0,
+        plant: PlantConfig::default(),
+    }
+}
+
+/// The same flight on a real vehicle's plant: rotors with motor lag, drag, wind with gusts,
+/// noisy and late measurements.
+fn rotor_flight() -> Flight {
+    let hummingbird = quadctl_core::vehicle::preset("hummingbird").unwrap();
+    let mut sd = [0.0; 12];
+    sd[..6].copy_from_slice(&[0.01, 0.01, 0.01, 0.002, 0.002, 0.002]);
+    Flight {
+        params: hummingbird.params,
+        uncertainty: false,
+        disturbances: Disturbances::default(),
+        rate_hz: 500.0,
+        substeps: 1,
+        plant: PlantConfig {
+            actuators: hummingbird.actuators,
+            payload: 0.05,
+            air: Air {
+                drag: [0.1, 0.1, 0.2],
+                wind: Some(Wind {
+                    mean: [1.0, 0.0, 0.0],
+                    gust_sd: [0.5, 0.5, 0.1],
+                    gust_time: 1.0,
+                    seed: 4,
+                }),
+            },
+            sensors: Sensors {
+                noise: Some(SensorNoise { sd, seed: 2 }),
+                delay: true,
+            },
+        },
+        ..paper_flight(AnyTrajectory::Harmonic(Harmonic::paper_4_1()), false)
     }
 }
 
@@ -102,6 +138,24 @@ fn control_updates_and_flights_do_not_allocate() {
         });
         assert!(sum.is_finite());
         assert_eq!(n, 0, "{} heap allocations in 10,000 updates", n);
+        let mut refused = 0;
+        let n = allocations_during(|| {
+            for k in 0..10_000 {
+                let t = k as f64 * 1e-3;
+                state[0] = if k % 100 == 7 {
+                    f64::NAN
+                } else {
+                    0.4 * (t * 0.3).sin()
+                };
+                state[3] = if k % 100 == 9 { 1e308 } else { 0.0 };
+                match c.try_update(t, &state, &traj.sample(t)) {
+                    Ok(u) => sum += u[0],
+                    Err(_) => refused += 1,
+                }
+            }
+        });
+        assert!(sum.is_finite() && refused >= 100);
+        assert_eq!(n, 0, "{} heap allocations in 10,000 checked updates", n);
     }
 
     let waypoints =
@@ -114,8 +168,24 @@ fn control_updates_and_flights_do_not_allocate() {
         for c in controllers.iter_mut() {
             let mut outcome = None;
             let n = allocations_during(|| outcome = Some(fly(&flight, c, &mut Discard).unwrap()));
-            assert_eq!(outcome.unwrap().samples, 12_001);
+            let samples = outcome.unwrap().samples;
+            if let AnyController::Se3(_) = c {
+                // SE3's inertia-normalised attitude law cannot hold the 5 N m roll step of
+                // 10 s on Ixx = 0.004 (docs/controllers.md): it leaves the envelope soon after.
+                assert!((10_001..12_001).contains(&samples), "{samples}");
+            } else {
+                assert_eq!(samples, 12_001);
+            }
             assert_eq!(n, 0, "{n} heap allocations in a 12 s flight");
         }
     }
+
+    let flight = rotor_flight().validate().unwrap();
+    let gains = Gains::default();
+    let mut c =
+        AnyController::new(ControllerKind::PdIntSmc, &flight.params, &gains, 500.0).unwrap();
+    let mut outcome = None;
+    let n = allocations_during(|| outcome = Some(fly(&flight, &mut c, &mut Discard).unwrap()));
+    assert!(outcome.unwrap().samples > 1);
+    assert_eq!(n, 0, "{n} heap allocations in a flight on the rotor plant");
 }

@@ -1,12 +1,15 @@
 //! Whole flights from Python, one or many: configuration in, numpy arrays and metrics out,
 //! the GIL released while the core flies. Many flights run on a rayon pool; each flight is
-//! independent, so results are bit-identical whatever the number of threads.
+//! independent, so results are bit-identical whatever the number of threads. Ctrl-C stops the
+//! work within about 0.1 s and raises `KeyboardInterrupt` (`crate::interrupt`).
+
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use quadctl_core::closed_loop::{fly, Discard, Outcome, Status, Violation};
-use quadctl_core::controller::{AnyController, ControllerKind};
+use quadctl_core::controller::{AnyController, Controller, ControllerKind};
 use quadctl_core::metrics::{ErrorSummary, FlightMetrics, MetricsConfig, MetricsRecorder};
 use quadctl_core::recording::TrajectoryRecorder;
 use quadctl_core::{Flight, Gains};
@@ -14,6 +17,7 @@ use rayon::prelude::*;
 
 use crate::convert;
 use crate::errors::{core_error, guarded, internal_error, parameter_error};
+use crate::interrupt::{run_interruptible, StopOnAbort};
 
 const STATE_NAMES: [&str; 13] = [
     "x", "y", "z", "phi", "theta", "psi", "xd", "yd", "zd", "phid", "thetad", "psid", "control",
@@ -51,6 +55,54 @@ pub fn describe(out: &Outcome) -> String {
             v.bound
         ),
         (Status::Diverged, None) => "diverged".to_string(),
+        (Status::Faulted, _) => match out.fault {
+            Some(f @ quadctl_core::controller::Fault::NonFiniteState { .. }) => format!(
+                "the controller's update at t = {at} s was refused: {f} (the sample is not recorded)"
+            ),
+            Some(f) => format!(
+                "the controller's input became non-finite at t = {at} s: {f} (the sample is not recorded)"
+            ),
+            None => format!("the controller faulted at t = {at} s"),
+        },
+        (Status::Interrupted, _) => format!("interrupted at t = {at} s"),
+    }
+}
+
+/// Why a flight gave no output.
+pub(crate) enum Failure {
+    /// The core refused the configuration (status `"invalid"`).
+    Invalid(String),
+    /// The recorded arrays could not be reserved.
+    Memory(String),
+    /// The work was interrupted before this flight ran.
+    Interrupted,
+    /// A bug inside the core: a caught panic (status `"error"`).
+    Internal(String),
+}
+
+impl Failure {
+    fn status(&self) -> &'static str {
+        match self {
+            Failure::Invalid(_) => "invalid",
+            Failure::Interrupted => "interrupted",
+            Failure::Memory(_) | Failure::Internal(_) => "error",
+        }
+    }
+
+    fn message(&self) -> String {
+        match self {
+            Failure::Invalid(m) | Failure::Memory(m) | Failure::Internal(m) => m.clone(),
+            Failure::Interrupted => "interrupted".into(),
+        }
+    }
+
+    /// The exception `quadctl.simulate` raises for it.
+    pub(crate) fn into_err(self) -> PyErr {
+        match self {
+            Failure::Invalid(m) | Failure::Memory(m) => parameter_error(m),
+            Failure::Interrupted => internal_error("interrupted without a signal"),
+            Failure::Internal(m) => internal_error(m),
+        }
     }
 }
 
@@ -62,8 +114,8 @@ pub struct Job {
 }
 
 /// What a flight returns: its outcome, its metrics and, unless metrics only, its samples.
-pub struct FlightOutput {
-    outcome: Outcome,
+pub(crate) struct FlightOutput {
+    pub(crate) outcome: Outcome,
     metrics: FlightMetrics,
     recording: Option<TrajectoryRecorder>,
 }
@@ -78,7 +130,16 @@ impl Job {
             .map_err(|_| crate::unknown_controller(controller))?;
         let flight = convert::flight(flight)?;
         let gains = convert::gains(gains)?;
-        AnyController::new(kind, &flight.params, &gains, flight.rate_hz).map_err(core_error)?;
+        // The controller knows the vehicle's rotors when the plant has them (a flight computer
+        // knows its motors) and allocates to them.
+        AnyController::for_vehicle(
+            kind,
+            &flight.params,
+            flight.plant.actuators,
+            &gains,
+            flight.rate_hz,
+        )
+        .map_err(core_error)?;
         Ok(Self {
             flight,
             kind,
@@ -86,38 +147,72 @@ impl Job {
         })
     }
 
-    /// Fly it, keeping every `every`-th sample (`None`: metrics only).
-    fn run(&self, every: Option<u64>, cfg: MetricsConfig) -> Result<FlightOutput, String> {
+    /// Fly it, keeping every `every`-th sample (`None`: metrics only); the flight stops early
+    /// once `abort` is set.
+    fn run(
+        &self,
+        every: Option<u64>,
+        cfg: MetricsConfig,
+        abort: &AtomicBool,
+    ) -> Result<FlightOutput, Failure> {
+        if abort.load(Ordering::Relaxed) {
+            return Err(Failure::Interrupted);
+        }
+        let invalid = |e: quadctl_core::CoreError| Failure::Invalid(e.to_string());
         guarded("simulate", || {
-            let mut c = AnyController::new(
+            let mut c = AnyController::for_vehicle(
                 self.kind,
                 &self.flight.params,
+                self.flight.plant.actuators,
                 &self.gains,
                 self.flight.rate_hz,
             )
-            .map_err(|e| e.to_string())?;
-            let mut metrics = MetricsRecorder::new(&self.flight, cfg);
-            let (outcome, recording) = match every {
-                Some(k) => {
-                    let mut rec = (TrajectoryRecorder::new(self.flight.steps(), k), metrics);
-                    let out = fly(&self.flight, &mut c, &mut rec).map_err(|e| e.to_string())?;
-                    metrics = rec.1;
-                    (out, Some(rec.0))
-                }
-                None => {
-                    let mut rec = (Discard, metrics);
-                    let out = fly(&self.flight, &mut c, &mut rec).map_err(|e| e.to_string())?;
-                    metrics = rec.1;
-                    (out, None)
-                }
-            };
-            Ok(FlightOutput {
-                outcome,
-                metrics: metrics.finish(),
-                recording,
-            })
-        })?
+            .map_err(invalid)?;
+            fly_recorded(&self.flight, &mut c, every, cfg, abort)
+        })
+        .map_err(Failure::Internal)?
     }
+}
+
+/// Fly `flight` with `controller`, keeping every `every`-th sample (`None`: metrics only) and
+/// the full-rate metrics; the flight stops early once `abort` is set. Any controller: the
+/// shipped ones and a Python object (`crate::python_controller`) fly through the same loop,
+/// recorders and metrics.
+pub(crate) fn fly_recorded<C: Controller>(
+    flight: &Flight,
+    controller: &mut C,
+    every: Option<u64>,
+    cfg: MetricsConfig,
+    abort: &AtomicBool,
+) -> Result<FlightOutput, Failure> {
+    let invalid = |e: quadctl_core::CoreError| Failure::Invalid(e.to_string());
+    let mut metrics = MetricsRecorder::new(flight, cfg);
+    let stop = StopOnAbort(abort);
+    let (outcome, recording) = match every {
+        Some(k) => {
+            let samples = TrajectoryRecorder::try_new(flight, k)
+                .map_err(|e| Failure::Memory(memory_message(&e.to_string())))?;
+            let mut rec = (samples, (metrics, stop));
+            let out = fly(flight, controller, &mut rec).map_err(invalid)?;
+            metrics = rec.1 .0;
+            (out, Some(rec.0))
+        }
+        None => {
+            let mut rec = (Discard, (metrics, stop));
+            let out = fly(flight, controller, &mut rec).map_err(invalid)?;
+            metrics = rec.1 .0;
+            (out, None)
+        }
+    };
+    Ok(FlightOutput {
+        outcome,
+        metrics: metrics.finish(),
+        recording,
+    })
+}
+
+fn memory_message(what: &str) -> String {
+    format!("{what} of this flight; record=k (every k-th sample) or record=\"metrics\" keeps less")
 }
 
 fn array2<'py>(py: Python<'py>, v: Vec<f64>, cols: usize) -> PyResult<Bound<'py, PyAny>> {
@@ -183,25 +278,22 @@ fn metrics_dict<'py>(
     d.set_item("rotor_infeasible_share", m.rotor_infeasible_share)?;
     d.set_item("rotor_negative_share", m.rotor_negative_share)?;
     d.set_item("rotor_over_limit_share", m.rotor_over_limit_share)?;
+    d.set_item("rotor_at_min_share", m.rotor_at_min_share.to_vec())?;
+    d.set_item("rotor_at_max_share", m.rotor_at_max_share.to_vec())?;
     Ok(d)
 }
 
 /// The flight as the dictionary `quadctl.simulate` expects.
-fn output_dict<'py>(
+pub(crate) fn output_dict<'py>(
     py: Python<'py>,
-    job: &Job,
-    result: Result<FlightOutput, String>,
+    flight: &Flight,
+    result: Result<FlightOutput, Failure>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
     let out = match result {
         Ok(out) => out,
-        Err(message) => {
-            d.set_item("status", "error")?;
-            d.set_item("t_end", f64::NAN)?;
-            d.set_item("message", message)?;
-            return Ok(d);
-        }
+        Err(failure) => return failure_dict(py, &failure),
     };
+    let d = PyDict::new(py);
     if let Some(rec) = out.recording {
         d.set_item("t", PyArray1::from_vec(py, rec.t))?;
         d.set_item("state", array2(py, rec.state, 12)?)?;
@@ -213,20 +305,33 @@ fn output_dict<'py>(
         d.set_item("eta_r_dd", array2(py, rec.eta_r_dd, 3)?)?;
         d.set_item("flags", PyArray1::from_vec(py, rec.flags))?;
         d.set_item("noise", array2(py, rec.noise, 6)?)?;
+        d.set_item("rotor_commands", array2(py, rec.rotor_commands, 4)?)?;
+        d.set_item("rotor_speeds", array2(py, rec.rotor_speeds, 4)?)?;
     }
     let status = match out.outcome.status {
         Status::Completed => "completed",
         Status::Diverged => "diverged",
+        Status::Faulted => "faulted",
+        Status::Interrupted => "interrupted",
     };
     d.set_item("status", status)?;
     d.set_item("t_end", out.outcome.t_end)?;
     d.set_item("samples", out.outcome.samples)?;
     d.set_item("message", describe(&out.outcome))?;
-    d.set_item("metrics", metrics_dict(py, &out.metrics, &job.flight)?)?;
+    d.set_item("metrics", metrics_dict(py, &out.metrics, flight)?)?;
     Ok(d)
 }
 
-fn metrics_config(cfg: Option<&Bound<'_, PyDict>>) -> PyResult<MetricsConfig> {
+/// The row of a flight that gave no output: its status and why.
+fn failure_dict<'py>(py: Python<'py>, failure: &Failure) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("status", failure.status())?;
+    d.set_item("t_end", f64::NAN)?;
+    d.set_item("message", failure.message())?;
+    Ok(d)
+}
+
+pub(crate) fn metrics_config(cfg: Option<&Bound<'_, PyDict>>) -> PyResult<MetricsConfig> {
     let Some(cfg) = cfg else {
         return Ok(MetricsConfig::default());
     };
@@ -244,7 +349,7 @@ fn metrics_config(cfg: Option<&Bound<'_, PyDict>>) -> PyResult<MetricsConfig> {
     Ok(cfg)
 }
 
-fn every(record_every: Option<i64>) -> PyResult<Option<u64>> {
+pub(crate) fn every(record_every: Option<i64>) -> PyResult<Option<u64>> {
     match record_every {
         None => Ok(None),
         Some(k) if k >= 1 => Ok(Some(k as u64)),
@@ -253,6 +358,10 @@ fn every(record_every: Option<i64>) -> PyResult<Option<u64>> {
         ))),
     }
 }
+
+/// Flights of at most this many RK4 steps (about 25 ms of work) run without the interrupt
+/// machinery.
+const SHORT_FLIGHT_PERIODS: u64 = 50_000;
 
 /// Fly `flight` with `controller`, keeping every `record_every`-th sample (`None`: metrics
 /// only). Returns a dict of arrays, the outcome and the full-rate metrics.
@@ -269,15 +378,27 @@ pub fn simulate<'py>(
     let job = Job::parse(flight, gains, controller)?;
     let every = every(record_every)?;
     let cfg = metrics_config(metrics)?;
-    let result = py.detach(|| job.run(every, cfg));
-    if let Err(message) = &result {
-        return Err(internal_error(message.clone()));
+    let abort = AtomicBool::new(false);
+    // A short flight returns before a Ctrl-C would need it to stop (the signal is then handled
+    // as soon as it does): it runs on this thread, without a helper thread to spawn.
+    let periods = job
+        .flight
+        .steps()
+        .saturating_mul(job.flight.substeps as u64);
+    let output = if periods <= SHORT_FLIGHT_PERIODS {
+        py.detach(|| job.run(every, cfg, &abort))
+    } else {
+        run_interruptible(py, &abort, || job.run(every, cfg, &abort))?
+    };
+    match output {
+        Ok(out) => output_dict(py, &job.flight, Ok(out)),
+        Err(failure) => Err(failure.into_err()),
     }
-    output_dict(py, &job, result)
 }
 
 /// Fly many `(flight, gains, controller)` jobs on `workers` threads with the GIL released.
-/// A flight that fails inside the core is reported in its own row (`status = "error"`).
+/// A job whose configuration the core refuses gets a row with `status = "invalid"` and the
+/// reason; a flight that fails inside the core a row with `status = "error"`.
 #[pyfunction]
 #[pyo3(signature = (jobs, record_every=None, workers=1, metrics=None))]
 pub fn simulate_batch<'py>(
@@ -313,24 +434,32 @@ pub fn simulate_batch<'py>(
             .cast_into::<PyDict>()
             .map_err(|_| parameter_error(format!("jobs[{i}].gains must be a dict")))?;
         let controller: String = tuple.get_item(2)?.extract()?;
-        let job = Job::parse(&flight, &gains, &controller)
-            .map_err(|e| parameter_error(format!("jobs[{i}]: {}", e.value(py))))?;
-        parsed.push(job);
+        parsed.push(Job::parse(&flight, &gains, &controller).map_err(|e| e.value(py).to_string()));
     }
-    let results: Vec<Result<FlightOutput, String>> = py
-        .detach(|| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(workers)
-                .build()
-                .map_err(|e| e.to_string())?;
-            Ok::<_, String>(
-                pool.install(|| parsed.par_iter().map(|job| job.run(every, cfg)).collect()),
-            )
-        })
-        .map_err(internal_error)?;
+    let abort = AtomicBool::new(false);
+    let results: Vec<Result<FlightOutput, Failure>> = run_interruptible(py, &abort, || {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(workers)
+            .build()
+            .map_err(|e| e.to_string())?;
+        Ok::<_, String>(pool.install(|| {
+            parsed
+                .par_iter()
+                .map(|job| match job {
+                    Ok(job) => job.run(every, cfg, &abort),
+                    Err(message) => Err(Failure::Invalid(message.clone())),
+                })
+                .collect()
+        }))
+    })?
+    .map_err(internal_error)?;
     let out = PyList::empty(py);
     for (job, result) in parsed.iter().zip(results) {
-        out.append(output_dict(py, job, result)?)?;
+        out.append(match (result, job) {
+            (Err(failure), _) => failure_dict(py, &failure)?,
+            (Ok(output), Ok(job)) => output_dict(py, &job.flight, Ok(output))?,
+            (Ok(_), Err(message)) => failure_dict(py, &Failure::Invalid(message.clone()))?,
+        })?;
     }
     Ok(out)
 }

@@ -5,13 +5,17 @@
 //! classes of `quadctl.errors`. Whole flights run in Rust; Python is called once per flight.
 
 mod convert;
+mod episodes;
 mod errors;
 mod flights;
+mod interrupt;
+mod python_controller;
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use quadctl_core::controller::{AnyController, Controller, ControllerKind};
+use quadctl_core::controller::guard::Input;
+use quadctl_core::controller::{AnyController, Controller, ControllerKind, Fault};
 use quadctl_core::dynamics::{self, External};
 use quadctl_core::{mixer, noise, RefSample, State, Trajectory};
 
@@ -120,10 +124,18 @@ fn noise_block<'py>(
     if periods > 100_000_000 {
         return Err(parameter_error("periods must be at most 1e8"));
     }
-    let v: Vec<f64> = py.detach(|| {
-        (0..periods as u64)
-            .flat_map(|k| (0..6).map(move |c| noise::standard_normal(seed, k, c)))
-            .collect()
+    let mut v: Vec<f64> = Vec::new();
+    v.try_reserve_exact(6 * periods).map_err(|_| {
+        parameter_error(format!(
+            "noise_block: could not reserve {:.2} GB for {periods} periods",
+            (48 * periods) as f64 / 1e9
+        ))
+    })?;
+    py.detach(|| {
+        v.extend(
+            (0..periods as u64)
+                .flat_map(|k| (0..6).map(move |c| noise::standard_normal(seed, k, c))),
+        )
     });
     PyArray1::from_vec(py, v).reshape([periods, 6])
 }
@@ -138,7 +150,14 @@ fn sample_trajectory<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let tr = convert::trajectory(trajectory)?;
     let times = t.as_array();
-    let mut out = Vec::with_capacity(12 * times.len());
+    let mut out = Vec::new();
+    out.try_reserve_exact(12 * times.len()).map_err(|_| {
+        parameter_error(format!(
+            "sample_trajectory: could not reserve {:.2} GB for {} samples",
+            (96 * times.len()) as f64 / 1e9,
+            times.len()
+        ))
+    })?;
     for &ti in times.iter() {
         out.extend_from_slice(&tr.sample(ti).to_array());
     }
@@ -223,21 +242,25 @@ struct PyController {
 #[pymethods]
 impl PyController {
     #[new]
+    #[pyo3(signature = (name, params, gains, rate_hz, actuators=None))]
     fn new(
         name: &str,
         params: &Bound<'_, PyDict>,
         gains: &Bound<'_, PyDict>,
         rate_hz: f64,
+        actuators: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let kind = ControllerKind::from_name(name).map_err(|_| unknown_controller(name))?;
         let p = convert::params(params)?;
         let g = convert::gains(gains)?;
+        let a = actuators.map(convert::actuators).transpose()?;
         if !(rate_hz.is_finite() && rate_hz > 0.0) {
             return Err(parameter_error(format!(
                 "rate_hz must be finite and > 0, got {rate_hz}"
             )));
         }
-        let inner = AnyController::new(kind, &p, &g, rate_hz).map_err(errors::core_error)?;
+        let inner =
+            AnyController::for_vehicle(kind, &p, a, &g, rate_hz).map_err(errors::core_error)?;
         Ok(Self {
             inner,
             kind,
@@ -245,19 +268,49 @@ impl PyController {
         })
     }
 
-    /// One control period: `state` (12) and `reference` (12:
-    /// `[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]`) to `[T, tau1, tau2, tau3]`.
+    /// One control period, checked: `state` (12) and `setpoint` (12:
+    /// `[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]`) to `[T, tau1, tau2, tau3]`. A
+    /// non-finite input, or an update that would give a non-finite output or internal state,
+    /// raises `ParameterError` and leaves the controller unchanged. `reference=` is the old
+    /// name of `setpoint=` (deprecated).
+    #[pyo3(signature = (t, state, setpoint=None, *, reference=None))]
     fn update<'py>(
         &mut self,
         py: Python<'py>,
         t: f64,
         state: &Bound<'py, PyAny>,
-        reference: &Bound<'py, PyAny>,
+        setpoint: Option<&Bound<'py, PyAny>>,
+        reference: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let setpoint = match (setpoint, reference) {
+            (Some(sp), None) => sp,
+            (None, Some(r)) => {
+                let category = py.get_type::<pyo3::exceptions::PyDeprecationWarning>();
+                PyErr::warn(
+                    py,
+                    &category,
+                    c"Controller.update(reference=...) is deprecated; the argument is now called setpoint",
+                    1,
+                )?;
+                r
+            }
+            (Some(_), Some(_)) => return Err(pyo3::exceptions::PyTypeError::new_err(
+                "Controller.update() got both setpoint and reference (the old name of setpoint)",
+            )),
+            (None, None) => {
+                return Err(pyo3::exceptions::PyTypeError::new_err(
+                    "Controller.update() missing required argument: 'setpoint'",
+                ))
+            }
+        };
         let s = State::from_column_slice(&fixed::<12>(state, "state")?);
-        let r = RefSample::from_array(&fixed::<12>(reference, "reference")?);
+        let r = RefSample::from_array(&fixed::<12>(setpoint, "setpoint")?);
         let inner = &mut self.inner;
-        let u = guarded("Controller.update", || inner.update(t, &s, &r)).map_err(internal_error)?;
+        let u = guarded("Controller.update", || inner.try_update(t, &s, &r))
+            .map_err(internal_error)?
+            .map_err(|fault| {
+                parameter_error(format!("Controller.update: {}", fault_message(&fault)))
+            })?;
         Ok(PyArray1::from_slice(py, &u))
     }
 
@@ -279,6 +332,10 @@ impl PyController {
             PyArray1::from_slice(py, &d.attitude_command),
         )?;
         out.set_item("flags", d.flags)?;
+        out.set_item(
+            "rotor_commands",
+            PyArray1::from_slice(py, &d.rotor_commands.unwrap_or([f64::NAN; 4])),
+        )?;
         Ok(out)
     }
 
@@ -293,6 +350,43 @@ impl PyController {
     }
 }
 
+/// A refused update in the words of the Python API (the reference sample is the `setpoint`).
+fn fault_message(fault: &Fault) -> String {
+    match *fault {
+        Fault::NonFiniteInput {
+            input: Input::Reference,
+            index,
+            value,
+        } => format!(
+            "setpoint[{index}] ({}) is {}; the controller is unchanged",
+            fault.component(),
+            py_float(value)
+        ),
+        Fault::NonFiniteInput {
+            input: Input::State,
+            index,
+            value,
+        } => format!(
+            "state[{index}] ({}) is {}; the controller is unchanged",
+            fault.component(),
+            py_float(value)
+        ),
+        Fault::NonFiniteInput { value, .. } => {
+            format!("t is {}; the controller is unchanged", py_float(value))
+        }
+        _ => format!("{fault}; the controller is unchanged"),
+    }
+}
+
+/// `nan`, `inf`, `-inf` as Python prints them.
+fn py_float(v: f64) -> String {
+    if v.is_nan() {
+        "nan".into()
+    } else {
+        format!("{v}")
+    }
+}
+
 pub(crate) fn unknown_controller(name: &str) -> PyErr {
     let names: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
     parameter_error(format!(
@@ -304,7 +398,10 @@ pub(crate) fn unknown_controller(name: &str) -> PyErr {
 /// The core's default vehicle parameters (Table 1), for checking the Python defaults against.
 #[pyfunction]
 fn default_params<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-    let p = quadctl_core::QuadParams::default();
+    params_dict(py, &quadctl_core::QuadParams::default())
+}
+
+fn params_dict<'py>(py: Python<'py>, p: &quadctl_core::QuadParams) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for (k, v) in [
         ("m", p.m),
@@ -322,10 +419,61 @@ fn default_params<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
+/// The vehicle presets of the core (`quadctl_core::vehicle::PRESETS`), as dicts with `name`,
+/// `params` and `actuators` (`None` for ideal actuation).
+#[pyfunction]
+fn vehicle_presets<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let mut out = Vec::new();
+    for v in quadctl_core::vehicle::PRESETS {
+        let d = PyDict::new(py);
+        d.set_item("name", v.name)?;
+        d.set_item("params", params_dict(py, &v.params)?)?;
+        match v.actuators {
+            Some(a) => {
+                let ad = PyDict::new(py);
+                ad.set_item("omega_min", a.omega_min)?;
+                ad.set_item("omega_max", a.omega_max)?;
+                ad.set_item("motor_tau", a.motor_tau)?;
+                ad.set_item("layout", a.layout.name())?;
+                d.set_item("actuators", ad)?;
+            }
+            None => d.set_item("actuators", py.None())?,
+        }
+        out.push(d);
+    }
+    Ok(out)
+}
+
 /// The core's default gains, for checking the Python defaults against.
 #[pyfunction]
 fn default_gains<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-    let g = quadctl_core::Gains::default();
+    gains_dict(py, &quadctl_core::Gains::default())
+}
+
+/// The gain rule (`quadctl_core::controller::gain_rule`): the gains of controller `name` for
+/// vehicle `params` with rotors `actuators` (`None`: the paper's gains) at `rate_hz`.
+#[pyfunction]
+fn vehicle_gains<'py>(
+    py: Python<'py>,
+    name: &str,
+    params: &Bound<'py, PyDict>,
+    actuators: Option<&Bound<'py, PyDict>>,
+    rate_hz: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let kind = ControllerKind::from_name(name).map_err(|_| unknown_controller(name))?;
+    let p = convert::params(params)?;
+    let a = actuators.map(convert::actuators).transpose()?;
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return Err(parameter_error(format!(
+            "rate_hz must be finite and > 0, got {rate_hz}"
+        )));
+    }
+    let g = quadctl_core::controller::gain_rule::vehicle_gains(kind, &p, a.as_ref(), rate_hz)
+        .map_err(errors::core_error)?;
+    gains_dict(py, &g)
+}
+
+fn gains_dict<'py>(py: Python<'py>, g: &quadctl_core::Gains) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("centers", g.centers.to_vec())?;
     for (k, v) in [
@@ -349,9 +497,21 @@ fn default_gains<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         ("hinf_w2", g.hinf_w2),
         ("hinf_w3", g.hinf_w3),
         ("hinf_wu", g.hinf_wu),
+        ("se3_kp_xy", g.se3_kp_xy),
+        ("se3_kp_z", g.se3_kp_z),
+        ("se3_kd_xy", g.se3_kd_xy),
+        ("se3_kd_z", g.se3_kd_z),
+        ("se3_kr", g.se3_kr),
+        ("se3_kw", g.se3_kw),
+        ("tilt_max", g.tilt_max),
+        ("adapt_sigma", g.adapt_sigma),
+        ("adapt_emod", g.adapt_emod),
+        ("w_max", g.w_max),
+        ("accel_ff", g.accel_ff),
     ] {
         d.set_item(k, v)?;
     }
+    d.set_item("network_inputs", g.network_inputs.name())?;
     Ok(d)
 }
 
@@ -382,10 +542,14 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(controller_names, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(default_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(vehicle_presets, m)?)?;
+    m.add_function(wrap_pyfunction!(vehicle_gains, m)?)?;
     m.add_function(wrap_pyfunction!(_debug_panic, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(python_controller::simulate_python, m)?)?;
     m.add_class::<PyController>()?;
+    m.add_class::<episodes::PyEpisodes>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

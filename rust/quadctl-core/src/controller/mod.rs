@@ -1,29 +1,40 @@
 //! The controllers: one interface ([`Controller`]) and the hierarchical structure every
 //! controller of the paper shares (Figure 2): a position law gives a desired acceleration, which
 //! becomes the thrust and an attitude command (eq. 25); a command filter turns the command into
-//! smooth attitude references; an attitude law gives the torques.
+//! smooth attitude references; an attitude law gives the torques. The geometric SE(3)
+//! controller (`se3`), the baseline of real flight software, is a controller of its own.
 
+mod allocation;
 mod attitude_reference;
 mod backstepping;
+pub mod gain_rule;
 mod gains;
+pub mod guard;
 mod hierarchical;
 mod hinf;
 mod intsmc;
 mod rbfnn;
+mod se3;
 
-pub use attitude_reference::{thrust_and_attitude, AttitudeCommand, AttitudeRef, CommandFilter};
+pub use allocation::{allocate, Allocation};
+pub use attitude_reference::{
+    thrust_and_attitude, thrust_vector, AttitudeCommand, AttitudeRef, CommandFilter,
+};
 pub use backstepping::Backstepping;
-pub use gains::Gains;
-pub use hierarchical::{AttitudeLaw, Hierarchical, PositionLaw};
+pub use gains::{Gains, NetworkInputs};
+pub use guard::Fault;
+pub use hierarchical::{AttitudeLaw, Hierarchical, PositionLaw, Saturation};
 pub use hinf::HinfAttitude;
 pub use intsmc::IntSmcAttitude;
 pub use rbfnn::{RbfNetwork, RbfnnPosition, INPUTS, NODES};
+pub use se3::{attitude_error, desired_rotation, euler_angles, Se3, Se3Command};
 
 use nalgebra::Vector3;
 
 use crate::dynamics::State;
 use crate::error::CoreError;
 use crate::params::QuadParams;
+use crate::plant::Actuators;
 use crate::trajectory::RefSample;
 
 /// Bit of [`Diagnostics::flags`]: the arcsin argument of `phi_r` (eq. 25) was clamped.
@@ -32,6 +43,15 @@ pub const FLAG_PHI_CLAMP: u8 = 1;
 pub const FLAG_THETA_CLAMP: u8 = 2;
 /// Bit of [`Diagnostics::flags`]: the commanded thrust was raised to its floor.
 pub const FLAG_THRUST_FLOOR: u8 = 4;
+/// Bit of [`Diagnostics::flags`]: the thrust vector was held to the tilt cone.
+pub const FLAG_TILT_LIMIT: u8 = 8;
+/// Bit of [`Diagnostics::flags`]: the thrust was clamped to what the rotors give (by the
+/// thrust vector or by the allocation).
+pub const FLAG_THRUST_LIMIT: u8 = 16;
+/// Bit of [`Diagnostics::flags`]: the allocation scaled the roll and pitch moments down.
+pub const FLAG_ATTITUDE_SATURATED: u8 = 32;
+/// Bit of [`Diagnostics::flags`]: the allocation cut the yaw moment.
+pub const FLAG_YAW_SATURATED: u8 = 64;
 
 /// What a controller reports about its last update, besides its output.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -48,6 +68,9 @@ pub struct Diagnostics {
     pub attitude_command: [f64; 2],
     /// `FLAG_*` bits.
     pub flags: u8,
+    /// Rotor speed commands (rad/s) of a controller that allocates to its vehicle's rotors;
+    /// `None` for one that leaves the mixing to the flight computer.
+    pub rotor_commands: Option<[f64; 4]>,
 }
 
 /// The interface every quadctl controller implements.
@@ -65,6 +88,31 @@ pub trait Controller {
     /// The control period `1 / rate_hz` (s) the controller was built for: every update
     /// advances its internal states by this much.
     fn period(&self) -> f64;
+
+    /// The first internal state (network weights, an integral, a command filter) that is not
+    /// finite, by name, or `None`. [`try_update`](Self::try_update) refuses an update that
+    /// would leave one. The default suits a controller without internal states; a controller
+    /// with states must override it.
+    fn nonfinite_state(&self) -> Option<&'static str> {
+        None
+    }
+
+    /// One control period, checked (module [`guard`]): a non-finite `t`, state or reference
+    /// is refused before anything is touched, and an update that would return a non-finite
+    /// output or leave a non-finite internal state is undone. On `Err` the controller is
+    /// exactly as it was before the call (diagnostics included). Allocation-free: the undo is
+    /// a copy of the controller taken on the stack before the update.
+    fn try_update(
+        &mut self,
+        t: f64,
+        state: &State,
+        reference: &RefSample,
+    ) -> Result<[f64; 4], Fault>
+    where
+        Self: Clone,
+    {
+        guard::checked_update(self, t, state, reference)
+    }
 }
 
 /// The controllers quadctl ships, by name.
@@ -78,15 +126,19 @@ pub enum ControllerKind {
     BsNlHinf,
     /// Integral backstepping with the integral nonlinear H-infinity attitude law (ref. \[34\]).
     IntBsNlHinf,
+    /// The geometric tracking controller on SE(3) of Lee, Leok and McClamroch (2010), with
+    /// inertia-normalised attitude gains: the baseline of real flight software.
+    Se3,
 }
 
 impl ControllerKind {
     /// Every kind, in a stable order.
-    pub const ALL: [ControllerKind; 4] = [
+    pub const ALL: [ControllerKind; 5] = [
         ControllerKind::RbfnnIntSmc,
         ControllerKind::PdIntSmc,
         ControllerKind::BsNlHinf,
         ControllerKind::IntBsNlHinf,
+        ControllerKind::Se3,
     ];
 
     /// The name used by the Python API and the command line.
@@ -96,6 +148,7 @@ impl ControllerKind {
             ControllerKind::PdIntSmc => "pd-intsmc",
             ControllerKind::BsNlHinf => "bs-nlhinf",
             ControllerKind::IntBsNlHinf => "intbs-nlhinf",
+            ControllerKind::Se3 => "se3",
         }
     }
 
@@ -106,7 +159,7 @@ impl ControllerKind {
             .find(|k| k.name() == name)
             .ok_or(CoreError::Invalid {
                 field: "controller",
-                reason: "unknown controller; expected one of rbfnn-intsmc, pd-intsmc, bs-nlhinf, intbs-nlhinf",
+                reason: "unknown controller; expected one of rbfnn-intsmc, pd-intsmc, bs-nlhinf, intbs-nlhinf, se3",
             })
     }
 }
@@ -123,23 +176,41 @@ pub type BacksteppingHinf = Hierarchical<Backstepping, HinfAttitude>;
 pub enum AnyController {
     Rbfnn(RbfnnIntSmc),
     Backstepping(BacksteppingHinf),
+    Se3(Se3),
 }
 
 impl AnyController {
-    /// Build controller `kind` for `params` and `gains`, running at `rate_hz`.
+    /// Build controller `kind` for `params` and `gains`, running at `rate_hz`, for the paper's
+    /// ideal actuation (no allocation).
     pub fn new(
         kind: ControllerKind,
         params: &QuadParams,
         gains: &Gains,
         rate_hz: f64,
     ) -> Result<Self, CoreError> {
+        Self::for_vehicle(kind, params, None, gains, rate_hz)
+    }
+
+    /// Build controller `kind` for the vehicle `params` with rotors `actuators` (the
+    /// controller then allocates its command to them; `None`: the paper's ideal actuation).
+    /// Gains that are unstable at `rate_hz` are refused ([`Gains::check_rate`]).
+    pub fn for_vehicle(
+        kind: ControllerKind,
+        params: &QuadParams,
+        actuators: Option<Actuators>,
+        gains: &Gains,
+        rate_hz: f64,
+    ) -> Result<Self, CoreError> {
         let params = params.validate()?;
         let gains = gains.validate()?;
         let rate_hz = crate::error::positive("rate_hz", rate_hz)?;
+        let actuators = actuators.map(|a| a.validate()).transpose()?;
+        gains.check_rate(rate_hz, kind != ControllerKind::Se3)?;
         Ok(match kind {
             ControllerKind::RbfnnIntSmc | ControllerKind::PdIntSmc => {
                 AnyController::Rbfnn(Hierarchical::new(
                     params,
+                    actuators,
                     &gains,
                     rate_hz,
                     RbfnnPosition::new(&gains, kind == ControllerKind::RbfnnIntSmc),
@@ -150,12 +221,14 @@ impl AnyController {
                 let integral = kind == ControllerKind::IntBsNlHinf;
                 AnyController::Backstepping(Hierarchical::new(
                     params,
+                    actuators,
                     &gains,
                     rate_hz,
                     Backstepping::new(&gains, integral),
                     HinfAttitude::new(&gains, integral),
                 ))
             }
+            ControllerKind::Se3 => AnyController::Se3(Se3::new(params, &gains, rate_hz)),
         })
     }
 }
@@ -165,6 +238,7 @@ impl Controller for AnyController {
         match self {
             AnyController::Rbfnn(c) => c.reset(),
             AnyController::Backstepping(c) => c.reset(),
+            AnyController::Se3(c) => c.reset(),
         }
     }
 
@@ -173,6 +247,7 @@ impl Controller for AnyController {
         match self {
             AnyController::Rbfnn(c) => c.update(t, state, reference),
             AnyController::Backstepping(c) => c.update(t, state, reference),
+            AnyController::Se3(c) => c.update(t, state, reference),
         }
     }
 
@@ -180,6 +255,7 @@ impl Controller for AnyController {
         match self {
             AnyController::Rbfnn(c) => c.diagnostics(),
             AnyController::Backstepping(c) => c.diagnostics(),
+            AnyController::Se3(c) => c.diagnostics(),
         }
     }
 
@@ -187,6 +263,15 @@ impl Controller for AnyController {
         match self {
             AnyController::Rbfnn(c) => c.period(),
             AnyController::Backstepping(c) => c.period(),
+            AnyController::Se3(c) => c.period(),
+        }
+    }
+
+    fn nonfinite_state(&self) -> Option<&'static str> {
+        match self {
+            AnyController::Rbfnn(c) => c.nonfinite_state(),
+            AnyController::Backstepping(c) => c.nonfinite_state(),
+            AnyController::Se3(c) => c.nonfinite_state(),
         }
     }
 }

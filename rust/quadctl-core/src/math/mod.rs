@@ -11,8 +11,8 @@
 //! which LLVM vectorises into SSE2 pairs; each lane is bit-identical to the scalar function.
 //!
 //! `sqrt` is IEEE-754's correctly rounded square root (the same bits from `f64::sqrt` and
-//! `libm::sqrt`); `ln` and `round` come from the `libm` crate (not on any hot path), and so
-//! do `sin` and `cos` for `|x| > 2^20`.
+//! `libm::sqrt`); `ln`, `round`, `acos`, `tan`, `atan2` and `floor` come from the `libm` crate
+//! (not on the paper controller's hot path), and so do `sin` and `cos` for `|x| > 2^20`.
 //!
 //! Accuracy: the largest error in ulps of the exact result, measured against high-precision
 //! values on at least 10^6 arguments per function and the edge cases (tests/test_math.py;
@@ -53,6 +53,30 @@ pub fn sqrt(x: f64) -> f64 {
 #[inline]
 pub fn ln(x: f64) -> f64 {
     libm::log(x)
+}
+
+/// `acos x` (`libm`).
+#[inline]
+pub fn acos(x: f64) -> f64 {
+    libm::acos(x)
+}
+
+/// `tan x` (`libm`).
+#[inline]
+pub fn tan(x: f64) -> f64 {
+    libm::tan(x)
+}
+
+/// `atan2(y, x)` (`libm`).
+#[inline]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    libm::atan2(y, x)
+}
+
+/// The largest integer not above `x` (`libm`).
+#[inline]
+pub fn floor(x: f64) -> f64 {
+    libm::floor(x)
 }
 
 /// `x` rounded to the nearest integer, halfway cases away from zero (`libm`).
