@@ -393,12 +393,12 @@ BAD_FILES = [
     ("zero inertia", _edit("m = 0.74", "ixx = 0"), "params.ixx = 0"),
     ("zero rate_hz", _edit("rate_hz = 1000.0", "rate_hz = 0"), "rate_hz = 0 must be > 0"),
     ("negative duration", _edit("duration = 40.0", "duration = -1"), "duration = -1 must be > 0"),
-    ("zero substeps", _edit("substeps = 1", "substeps = 0"), "substeps = 0 must be in [1, 1000]"),
+    ("zero substeps", _edit("substeps = 1", "substeps = 0"), "substeps = 0 must be an integer in [1, 1000]"),
     ("too many samples", _edit("rate_hz = 1000.0", "rate_hz = 1e7"), "duration * rate_hz"),
     (
         "onset beyond duration",
         _edit("onset = 5.0 }", "onset = 50 }"),
-        "disturbances.x.onset = 50 is beyond duration = 40 s",
+        "disturbances.x.onset = 50 must be at most the duration (40 s)",
     ),
     ("negative onset", _edit("onset = 30.0 }", "onset = -1.0 }"), "disturbances.psi.onset = -1 must be >= 0"),
     (
@@ -439,7 +439,7 @@ BAD_FILES = [
     (
         "noise sd negative",
         _edit("[params]", "[noise]\nsd = [1, 1, 1, -1, 1, 1]\n\n[params]"),
-        "noise.sd = [1, 1, 1, -1, 1, 1] must be >= 0 (channel phi",
+        "noise.sd[3] = -1 must be >= 0",
     ),
     ("noise sd single negative", _edit("[params]", "[noise]\nsd = -0.5\n\n[params]"), "noise.sd = -0.5 must be >= 0"),
     (
@@ -450,7 +450,7 @@ BAD_FILES = [
     (
         "noise seed negative",
         _edit("[params]", "[noise]\nsd = 1.0\nseed = -3\n\n[params]"),
-        "noise.seed = -3 must be >= 0",
+        "noise.seed = -3 must be in [0, 2^64)",
     ),
     (
         "noise seed float",
@@ -605,11 +605,15 @@ BAD_VEHICLES = [
     ),
     ("wind without drag", "[air]\n[air.wind]\nmean = [1.0, 0.0, 0.0]\n", "air.wind acts through drag"),
     ("negative drag", "[air]\ndrag = [0.1, -0.1, 0.0]\n", "air.drag = [0.1, -0.1, 0] must be >= 0"),
-    ("bad gust time", "[air]\ndrag = [0.1, 0.1, 0.1]\n[air.wind]\ngust_time = 0.0\n", "Wind.gust_time must be > 0"),
+    (
+        "bad gust time",
+        "[air]\ndrag = [0.1, 0.1, 0.1]\n[air.wind]\ngust_time = 0.0\n",
+        "air.wind.gust_time = 0 must be > 0",
+    ),
     (
         "negative sensor noise",
         "[sensors]\nposition = [0.1, -0.1, 0.0]\n",
-        "sensors.position = [0.1, -0.1, 0] must be >= 0",
+        "sensors.position[1] = -0.1 must be >= 0",
     ),
     ("sensor delay not a bool", "[sensors]\ndelay = 1\n", "sensors.delay = 1 must be true or false"),
 ]

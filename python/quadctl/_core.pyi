@@ -13,6 +13,24 @@ import numpy.typing as npt
 
 __version__: str
 
+# The core's rules, read by the Python package instead of repeating them.
+ENVELOPE: tuple[float, ...]
+"""Bounds on ``|x|`` of the 12 states (``closed_loop::ENVELOPE``, docs/algorithm.md section 8)."""
+MAX_STEPS: int
+"""Most control periods one flight may have."""
+MAX_SUBSTEPS: int
+"""Most RK4 steps per control period."""
+MAX_SEGMENTS: int
+"""Most segments of a waypoint trajectory."""
+BYTES_PER_SAMPLE: int
+"""Bytes one recorded sample takes (``TrajectoryRecorder::BYTES_PER_SAMPLE``)."""
+FLAGS: dict[str, int]
+"""The bits of ``diagnostics['flags']`` by name (``PHI_CLAMP``, ...; ``quadctl.result.FLAG_*``)."""
+LAYOUTS: tuple[str, ...]
+"""Rotor layouts (``"+"``, ``"x"``)."""
+NETWORK_INPUTS: tuple[str, ...]
+"""Values of ``Gains.network_inputs``."""
+
 _Vec = Sequence[float] | npt.NDArray[np.float64]
 _Config = dict[str, Any]
 _ControllerName = Literal["rbfnn-intsmc", "pd-intsmc", "bs-nlhinf", "intbs-nlhinf", "se3"]
@@ -36,6 +54,10 @@ def unmix(control: _Vec, params: _Config) -> npt.NDArray[np.float64]: ...
 def noise_block(seed: int, periods: int) -> npt.NDArray[np.float64]: ...
 def derive_seed(base: int, index: int) -> int: ...
 def controller_names() -> list[_ControllerName]: ...
+def validate_flight(flight: _Config) -> None:
+    """Check a flight as the core checks every flight; a ``ParameterError`` whose ``field``
+    names the value (``"initial_state.phi"``, ``"actuators.motor_tau"``, ...)."""
+
 def simulate(
     flight: _Config, gains: _Config, controller: str, record_every: int | None = 1, metrics: _Config | None = None
 ) -> dict[str, Any]: ...

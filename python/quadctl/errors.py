@@ -15,7 +15,24 @@ class QuadctlError(Exception):
 
 
 class ParameterError(QuadctlError, ValueError):
-    """A parameter, gain, array or name outside what quadctl accepts."""
+    """A parameter, gain, array or name outside what quadctl accepts.
+
+    ``field`` is the dotted name the message starts with (``"Scenario.duration"``,
+    ``"initial_state.phi"`` from the core), or ``None``; :attr:`reason` is the rest of the
+    message. The scenario-file reader uses them to point at the key in the file.
+    """
+
+    def __init__(self, message: str = "", field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
+
+    @property
+    def reason(self) -> str:
+        """The message without the field it starts with (``"must be > 0, got -1.0"``)."""
+        message = str(self)
+        if self.field and message.startswith(self.field):
+            return message[len(self.field) :].lstrip(" :")
+        return message
 
 
 class ScenarioError(ParameterError):

@@ -23,6 +23,7 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
+from . import _core
 from .errors import ParameterError
 
 __all__ = [
@@ -34,9 +35,9 @@ __all__ = [
     "format_bytes",
 ]
 
-STATE_BYTES_PER_SAMPLE = 8 * (1 + 12 + 12 + 4 + 3 + 1 + 2 + 3 + 6 + 4 + 4) + 1
+STATE_BYTES_PER_SAMPLE: int = _core.BYTES_PER_SAMPLE
 """Bytes a recorded sample takes in a :class:`~quadctl.SimResult` (t, state, reference, control,
-diagnostics, rotor commands and speeds): 417."""
+diagnostics, rotor commands and speeds): 417, the core's ``TrajectoryRecorder::BYTES_PER_SAMPLE``."""
 
 
 def bytes_per_flight(scenario, record: str | int = "full") -> int:

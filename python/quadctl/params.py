@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from . import _core
 from .errors import ParameterError
 
 __all__ = ["QuadParams", "Gains", "check_positive", "check_finite"]
@@ -17,11 +18,12 @@ __all__ = ["QuadParams", "Gains", "check_positive", "check_finite"]
 
 def check_finite(owner: str, name: str, value: object) -> float:
     """Return ``value`` as a float, or raise naming ``owner.name`` if it is not a finite number."""
+    field = f"{owner}.{name}"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{owner}.{name} must be a real number, got {type(value).__name__}")
+        raise ParameterError(f"{field} must be a real number, got {type(value).__name__}", field)
     value = float(value)
     if not math.isfinite(value):
-        raise ParameterError(f"{owner}.{name} must be finite, got {value!r}")
+        raise ParameterError(f"{field} must be finite, got {value!r}", field)
     return value
 
 
@@ -29,7 +31,7 @@ def check_positive(owner: str, name: str, value: object) -> float:
     """Return ``value`` as a float, or raise naming ``owner.name`` unless it is finite and > 0."""
     value = check_finite(owner, name, value)
     if value <= 0.0:
-        raise ParameterError(f"{owner}.{name} must be > 0, got {value!r}")
+        raise ParameterError(f"{owner}.{name} must be > 0, got {value!r}", f"{owner}.{name}")
     return value
 
 
@@ -136,8 +138,11 @@ class Gains:
             )
         if self.accel_ff > 1.0:
             raise ParameterError(f"Gains.accel_ff must be in [0, 1] (0: the paper's eq. 20), got {self.accel_ff!r}")
-        if self.network_inputs not in ("paper", "errors"):
-            raise ParameterError(f"Gains.network_inputs must be 'paper' or 'errors', got {self.network_inputs!r}")
+        if self.network_inputs not in _core.NETWORK_INPUTS:
+            raise ParameterError(
+                f"Gains.network_inputs must be one of {', '.join(map(repr, _core.NETWORK_INPUTS))}, "
+                f"got {self.network_inputs!r}"
+            )
         centers = self.centers
         if isinstance(centers, (str, bytes)) or not hasattr(centers, "__iter__"):
             raise ParameterError("Gains.centers must be a sequence of 7 finite numbers")

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _core
 from .scenario import Scenario
 
 __all__ = [
@@ -24,19 +25,20 @@ __all__ = [
 
 STATE_LABELS = ("x", "y", "z", "phi", "theta", "psi", "xd", "yd", "zd", "phid", "thetad", "psid")
 CONTROL_LABELS = ("T", "tau1", "tau2", "tau3")
-FLAG_PHI_CLAMP = 1
+# The bits are the core's (quadctl_core::controller::FLAGS); the reference sets the same ones.
+FLAG_PHI_CLAMP: int = _core.FLAGS["PHI_CLAMP"]
 """Bit of ``diagnostics['flags']``: the arcsin argument of phi_r (eq. 25) was clamped to [-1, 1]."""
-FLAG_THETA_CLAMP = 2
+FLAG_THETA_CLAMP: int = _core.FLAGS["THETA_CLAMP"]
 """Bit of ``diagnostics['flags']``: the arcsin argument of theta_r (eq. 25) was clamped."""
-FLAG_THRUST_FLOOR = 4
+FLAG_THRUST_FLOOR: int = _core.FLAGS["THRUST_FLOOR"]
 """Bit of ``diagnostics['flags']``: the commanded thrust was raised to its floor."""
-FLAG_TILT_LIMIT = 8
+FLAG_TILT_LIMIT: int = _core.FLAGS["TILT_LIMIT"]
 """Bit of ``diagnostics['flags']``: the thrust vector was held to the tilt cone (``Gains.tilt_max``)."""
-FLAG_THRUST_LIMIT = 16
+FLAG_THRUST_LIMIT: int = _core.FLAGS["THRUST_LIMIT"]
 """Bit of ``diagnostics['flags']``: the thrust was clamped to what the rotors give."""
-FLAG_ATTITUDE_SATURATED = 32
+FLAG_ATTITUDE_SATURATED: int = _core.FLAGS["ATTITUDE_SATURATED"]
 """Bit of ``diagnostics['flags']``: the allocation scaled the roll and pitch moments down."""
-FLAG_YAW_SATURATED = 64
+FLAG_YAW_SATURATED: int = _core.FLAGS["YAW_SATURATED"]
 """Bit of ``diagnostics['flags']``: the allocation cut the yaw moment."""
 
 

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Union
 
+from . import _core
 from .errors import ParameterError
 from .params import Gains, QuadParams, check_finite, check_positive
 from .vehicles import Actuators, Vehicle
@@ -48,11 +49,12 @@ def control_periods(duration: float, rate_hz: float) -> int:
 
 
 def _vector(owner: str, name: str, value: object, n: int) -> tuple[float, ...]:
+    field = f"{owner}.{name}"
     if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
-        raise ParameterError(f"{owner}.{name} must be a sequence of {n} numbers")
+        raise ParameterError(f"{field} must be a sequence of {n} numbers", field)
     out = tuple(check_finite(owner, name, v) for v in value)  # type: ignore[union-attr]
     if len(out) != n:
-        raise ParameterError(f"{owner}.{name} must have {n} values, got {len(out)}")
+        raise ParameterError(f"{field} must have {n} values, got {len(out)}", field)
     return out
 
 
@@ -103,19 +105,22 @@ class Waypoints:
     durations: tuple[float, ...]
     kind: str = field(default="waypoints", init=False)
 
-    MAX_SEGMENTS = 32
+    MAX_SEGMENTS = _core.MAX_SEGMENTS
 
     def __post_init__(self) -> None:
-        pts = tuple(_vector("Waypoints", "points", p, 4) for p in self.points)
-        durs = tuple(check_positive("Waypoints", "durations", d) for d in self.durations)
+        pts = tuple(_vector("Waypoints", f"points[{i}]", p, 4) for i, p in enumerate(self.points))
+        durs = tuple(check_positive("Waypoints", f"durations[{i}]", d) for i, d in enumerate(self.durations))
         if len(pts) < 2:
-            raise ParameterError("Waypoints.points needs at least 2 points")
+            raise ParameterError(f"Waypoints.points needs at least 2 points, got {len(pts)}", "Waypoints.points")
         if len(durs) != len(pts) - 1:
             raise ParameterError(
-                f"Waypoints.durations must have one value per segment ({len(pts) - 1}), got {len(durs)}"
+                f"Waypoints.durations must have one value per segment ({len(pts) - 1}), got {len(durs)}",
+                "Waypoints.durations",
             )
         if len(durs) > self.MAX_SEGMENTS:
-            raise ParameterError(f"Waypoints allows at most {self.MAX_SEGMENTS} segments, got {len(durs)}")
+            raise ParameterError(
+                f"Waypoints.points allows at most {self.MAX_SEGMENTS} segments, got {len(durs)}", "Waypoints.points"
+            )
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "durations", durs)
 
@@ -136,7 +141,7 @@ class Disturbances:
         onset = _vector("Disturbances", "onset", self.onset, 6)
         for c, t in zip(CHANNELS, onset, strict=True):
             if t < 0:
-                raise ParameterError(f"Disturbances.onset[{c}] must be >= 0 s, got {t!r}")
+                raise ParameterError(f"Disturbances.onset[{c}] must be >= 0 s, got {t!r}", f"Disturbances.onset[{c}]")
         object.__setattr__(self, "onset", onset)
 
     @classmethod
@@ -156,16 +161,16 @@ class Noise:
         sd = _vector("Noise", "sd", self.sd, 6)
         for c, v in zip(CHANNELS, sd, strict=True):
             if v < 0:
-                raise ParameterError(f"Noise.sd[{c}] must be >= 0, got {v!r}")
+                raise ParameterError(f"Noise.sd[{c}] must be >= 0, got {v!r}", f"Noise.sd[{c}]")
         object.__setattr__(self, "sd", sd)
         _seed("Noise", self.seed)
 
 
 def _seed(owner: str, seed: object) -> int:
     if isinstance(seed, bool) or not isinstance(seed, int):
-        raise ParameterError(f"{owner}.seed must be an integer, got {type(seed).__name__}")
+        raise ParameterError(f"{owner}.seed must be an integer, got {type(seed).__name__}", f"{owner}.seed")
     if not 0 <= seed < 2**64:
-        raise ParameterError(f"{owner}.seed must be in [0, 2^64), got {seed}")
+        raise ParameterError(f"{owner}.seed must be in [0, 2^64), got {seed}", f"{owner}.seed")
     return seed
 
 
@@ -185,7 +190,7 @@ class Wind:
         object.__setattr__(self, "mean", _vector("Wind", "mean", self.mean, 3))
         gust_sd = _vector("Wind", "gust_sd", self.gust_sd, 3)
         if any(v < 0 for v in gust_sd):
-            raise ParameterError(f"Wind.gust_sd must be >= 0 m/s, got {gust_sd}")
+            raise ParameterError(f"Wind.gust_sd must be >= 0 m/s, got {gust_sd}", "Wind.gust_sd")
         object.__setattr__(self, "gust_sd", gust_sd)
         object.__setattr__(self, "gust_time", check_positive("Wind", "gust_time", self.gust_time))
         _seed("Wind", self.seed)
@@ -204,8 +209,9 @@ class Sensors:
     def __post_init__(self) -> None:
         if self.noise_sd is not None:
             sd = _vector("Sensors", "noise_sd", self.noise_sd, 12)
-            if any(v < 0 for v in sd):
-                raise ParameterError(f"Sensors.noise_sd must be >= 0, got {sd}")
+            for i, v in enumerate(sd):
+                if v < 0:
+                    raise ParameterError(f"Sensors.noise_sd[{i}] must be >= 0, got {v!r}", f"Sensors.noise_sd[{i}]")
             object.__setattr__(self, "noise_sd", sd)
         _seed("Sensors", self.seed)
         if not isinstance(self.delay, bool):
@@ -248,7 +254,8 @@ class Scenario:
     wind: Wind | None = None
     sensors: Sensors | None = None
 
-    MAX_SAMPLES = 100_000_000
+    MAX_SAMPLES = _core.MAX_STEPS
+    """Most control periods a flight may have (the core's ``MAX_STEPS``)."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
@@ -268,47 +275,49 @@ class Scenario:
             raise ParameterError("Scenario.noise must be a Noise or None")
         if not isinstance(self.uncertainty, bool):
             raise ParameterError("Scenario.uncertainty must be true or false")
-        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or not 1 <= self.substeps <= 1000:
-            raise ParameterError(f"Scenario.substeps must be an integer in [1, 1000], got {self.substeps!r}")
-        if self.steps > self.MAX_SAMPLES:
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int):
             raise ParameterError(
-                f"Scenario.duration * rate_hz must be at most {self.MAX_SAMPLES} control periods, got {self.steps}"
+                f"Scenario.substeps must be an integer in [1, {_core.MAX_SUBSTEPS}], got {self.substeps!r}",
+                "Scenario.substeps",
             )
-        if self.steps < 1:
-            raise ParameterError("Scenario.duration * rate_hz must give at least one control period")
         d = self.disturbances
         for c, m, t in zip(CHANNELS, d.magnitude, d.onset, strict=True):
             if m != 0.0 and t > self.duration:
-                raise ParameterError(
-                    f"Scenario.disturbances.onset[{c}] = {t} s is beyond the duration ({self.duration} s)"
-                )
+                field = f"Scenario.disturbances.onset[{c}]"
+                raise ParameterError(f"{field} must be at most the duration ({self.duration:g} s), got {t!r}", field)
         if not isinstance(self.vehicle_name, str):
             raise ParameterError("Scenario.vehicle_name must be a string")
         if self.actuators is not None and not isinstance(self.actuators, Actuators):
             raise ParameterError("Scenario.actuators must be an Actuators or None")
         payload = check_finite("Scenario", "payload", self.payload)
         if payload < 0:
-            raise ParameterError(f"Scenario.payload must be >= 0 kg, got {payload!r}")
+            raise ParameterError(f"Scenario.payload must be >= 0 kg, got {payload!r}", "Scenario.payload")
         object.__setattr__(self, "payload", payload)
         drag = _vector("Scenario", "drag", self.drag, 3)
         if any(v < 0 for v in drag):
-            raise ParameterError(f"Scenario.drag must be >= 0 N s/m on every axis, got {drag}")
+            raise ParameterError(f"Scenario.drag must be >= 0 N s/m on every axis, got {drag}", "Scenario.drag")
         object.__setattr__(self, "drag", drag)
         if self.wind is not None and not isinstance(self.wind, Wind):
             raise ParameterError("Scenario.wind must be a Wind or None")
         if self.wind is not None and not any(drag):
-            raise ParameterError("Scenario.wind acts through drag: set Scenario.drag > 0 on some axis")
+            raise ParameterError("Scenario.wind acts through drag: set Scenario.drag > 0 on some axis", "Scenario.wind")
         if self.sensors is not None and not isinstance(self.sensors, Sensors):
             raise ParameterError("Scenario.sensors must be a Sensors or None")
-        a = self.actuators
-        if a is not None and a.motor_tau != 0.0 and a.motor_tau < 0.5 / (self.rate_hz * self.substeps):
-            raise ParameterError(
-                f"Scenario.actuators.motor_tau = {a.motor_tau:g} s is shorter than half the RK4 sub-step "
-                f"1 / (rate_hz substeps) = {1.0 / (self.rate_hz * self.substeps):g} s: raise substeps"
-            )
-        phi, theta = self.initial_state[3], self.initial_state[4]
-        if abs(phi) > 1.5 or abs(theta) > 1.5:
-            raise ParameterError("Scenario.initial_state: |phi| and |theta| must be <= 1.5 rad (flight envelope)")
+        self._check_with_the_core()
+
+    def _check_with_the_core(self) -> None:
+        """The rules across fields (the substep count, the number of control periods, the
+        flight envelope, motor lag against the RK4 sub-step) are the core's
+        (``Flight::validate``): one check for every backend, its field reported under
+        ``Scenario.``."""
+        from ._bridge import flight_config
+
+        try:
+            _core.validate_flight(flight_config(self))
+        except ParameterError as exc:
+            if exc.field is None:
+                raise
+            raise ParameterError(f"Scenario.{exc}", f"Scenario.{exc.field}") from None
 
     @property
     def steps(self) -> int:

@@ -10,10 +10,13 @@ The format is described key by key in ``docs/scenarios.md``. Reading is strict: 
 at any level, a missing required value, a value of the wrong type (a string or a bool where a
 number goes) or an impossible value raises :class:`~quadctl.errors.ScenarioError` naming the
 file and the dotted key, e.g.
-``paper-4.1.toml: disturbances.x.onset = 50 is beyond duration = 40 s``.
-Physical ranges are those of the dataclasses (:class:`~quadctl.params.QuadParams`,
-:class:`~quadctl.params.Gains`, :mod:`quadctl.scenario`), whose own validation is reused and
-wrapped with the file and the key.
+``paper-4.1.toml: disturbances.x.onset = 50 must be at most the duration (40 s), got 50.0``.
+This module checks only the file's structure (types, unknown keys, required keys). Ranges are
+checked once, by the dataclasses (:class:`~quadctl.params.QuadParams`,
+:class:`~quadctl.params.Gains`, :mod:`quadctl.scenario`) and, for the rules across fields, by
+the Rust core that :class:`~quadctl.scenario.Scenario` asks; their
+:class:`~quadctl.errors.ParameterError` names the field, which is reported here as the key in
+the file that the value came from.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from typing import Any, NoReturn
 
 from .errors import ParameterError, ScenarioError
 from .params import Gains, QuadParams
+from .result import STATE_LABELS
 from .scenario import (
     CHANNELS,
     Axis,
@@ -36,7 +40,6 @@ from .scenario import (
     Sensors,
     Waypoints,
     Wind,
-    control_periods,
 )
 from .vehicles import Actuators, vehicle, vehicles
 
@@ -211,11 +214,20 @@ class _Table:
             self.fail(f"{key} = {_fmt(value)}", f"must have {n} values, got {len(value)}")
         return tuple(self._as_number(f"{key}[{i}]", v) for i, v in enumerate(value))
 
-    def build(self, name: str, value: object, make: Callable[[], Any]) -> Any:
-        """Call a dataclass constructor; a ParameterError it raises is reported at ``name``."""
+    def build(
+        self, name: str, value: object, make: Callable[[], Any], keys: dict[str, tuple[str, object]] | None = None
+    ) -> Any:
+        """Call a dataclass constructor. A ParameterError it raises for a field listed in
+        ``keys`` (``{field: (dotted key, value as written)}``) is reported at that key with the
+        error's reason; any other at ``name`` (or this table)."""
         try:
             return make()
         except ParameterError as exc:
+            if keys is not None and exc.field in keys:
+                key, raw = keys[exc.field]
+                self.fail(key if raw is _MISSING else f"{key} = {_fmt(raw)}", exc.reason)
+            if not name and not self.path:
+                raise ScenarioError(f"{self.source}: {exc}") from None
             self.fail(f"{self.key(name)} = {_fmt(value)}" if name else self.path, f"is invalid: {exc}")
 
 
@@ -253,8 +265,6 @@ def _read_vehicle(top: _Table) -> dict[str, Any]:
         base = vehicle(name)
     label = table.string("name", base.name if base is not None else "custom")
     payload = table.number("payload", 0.0)
-    if payload < 0:
-        table.value_error("payload", payload, "must be >= 0 kg")
     params = _read_overrides(table, "params", QuadParams, base.params if base is not None else None)
     actuators = base.actuators if base is not None else None
     raw = table.raw("actuators", None)
@@ -281,18 +291,19 @@ def _read_air(top: _Table) -> dict[str, Any]:
     if table is None:
         return {}
     drag = table.vector("drag", 3, [0.0, 0.0, 0.0], what="[x, y, z] in N s/m")
-    if any(d < 0 for d in drag):
-        table.value_error("drag", list(drag), "must be >= 0 N s/m on every axis")
     wind = None
     sub = table.table("wind", _WIND_KEYS)
     if sub is not None:
-        if not any(drag):
-            sub.fail(sub.path, "acts through drag: set air.drag > 0 on some axis")
         mean = sub.vector("mean", 3, [0.0, 0.0, 0.0])
         gust_sd = sub.vector("gust_sd", 3, [0.0, 0.0, 0.0])
         gust_time = sub.number("gust_time", 1.0)
         seed = sub.integer("seed", 0)
-        wind = sub.build("", None, lambda: Wind(mean=mean, gust_sd=gust_sd, gust_time=gust_time, seed=seed))
+        keys: dict[str, tuple[str, object]] = {
+            "Wind.gust_sd": ("air.wind.gust_sd", list(gust_sd)),
+            "Wind.gust_time": ("air.wind.gust_time", gust_time),
+            "Wind.seed": ("air.wind.seed", seed),
+        }
+        wind = sub.build("", None, lambda: Wind(mean=mean, gust_sd=gust_sd, gust_time=gust_time, seed=seed), keys)
     return {"drag": drag, "wind": wind}
 
 
@@ -304,15 +315,14 @@ def _read_sensors(top: _Table) -> Sensors | None:
         return None
     groups = [table.vector(key, 3, [0.0, 0.0, 0.0]) for key in _STATE_KEYS]
     sd = tuple(v for g in groups for v in g)
-    for key, g in zip(_STATE_KEYS, groups, strict=True):
-        if any(v < 0 for v in g):
-            table.value_error(key, list(g), "must be >= 0 (standard deviations)")
     seed = table.integer("seed", 0)
-    if seed < 0:
-        table.value_error("seed", seed, "must be >= 0")
     delay = table.boolean("delay", False)
     noise_sd = sd if any(sd) else None
-    return table.build("", None, lambda: Sensors(noise_sd=noise_sd, seed=seed, delay=delay))
+    keys: dict[str, tuple[str, object]] = {
+        f"Sensors.noise_sd[{i}]": (f"sensors.{_STATE_KEYS[i // 3]}[{i % 3}]", v) for i, v in enumerate(sd)
+    }
+    keys["Sensors.seed"] = ("sensors.seed", seed)
+    return table.build("", None, lambda: Sensors(noise_sd=noise_sd, seed=seed, delay=delay), keys)
 
 
 def _read_trajectory(top: _Table) -> Harmonic | Waypoints:
@@ -337,26 +347,22 @@ def _read_trajectory(top: _Table) -> Harmonic | Waypoints:
         if not isinstance(points_raw, list):
             table.value_error("points", points_raw, f"must be an array of [x, y, z, psi], got {_type_name(points_raw)}")
         points = tuple(table._as_vector(f"trajectory.points[{i}]", p, 4) for i, p in enumerate(points_raw))
-        if len(points) < 2:
-            table.value_error("points", points_raw, f"needs at least 2 points, got {len(points)}")
-        if len(points) - 1 > Waypoints.MAX_SEGMENTS:
-            table.value_error("points", points_raw, f"allows at most {Waypoints.MAX_SEGMENTS} segments")
         durations = table.vector("durations", None, what="one duration in s per segment")
-        if len(durations) != len(points) - 1:
-            table.value_error(
-                "durations",
-                table.data["durations"],
-                f"must have one value per segment: {len(points)} points make {len(points) - 1} segments, "
-                f"got {len(durations)}",
-            )
-        for i, d in enumerate(durations):
-            if d <= 0:
-                table.fail(f"trajectory.durations[{i}] = {_fmt(d)}", "must be > 0 s")
-        return table.build("", None, lambda: Waypoints(points=points, durations=durations))
+        keys: dict[str, tuple[str, object]] = {
+            f"Waypoints.durations[{i}]": (f"trajectory.durations[{i}]", d) for i, d in enumerate(durations)
+        }
+        keys["Waypoints.points"] = ("trajectory.points", points_raw)
+        keys["Waypoints.durations"] = ("trajectory.durations", table.data["durations"])
+        return table.build("", None, lambda: Waypoints(points=points, durations=durations), keys)
     probe.value_error("kind", kind, f"is not a known trajectory kind (use {' or '.join(map(repr, _TRAJECTORY_KINDS))})")
 
 
-def _read_disturbances(top: _Table, duration: float) -> Disturbances:
+def _onset_keys(onset: Sequence[float]) -> dict[str, tuple[str, object]]:
+    """Where each channel's onset stands in the file, for errors about it."""
+    return {f"Disturbances.onset[{c}]": (f"disturbances.{c}.onset", onset[i]) for i, c in enumerate(CHANNELS)}
+
+
+def _read_disturbances(top: _Table) -> Disturbances:
     table = top.table("disturbances", CHANNELS)
     if table is None:
         return Disturbances()
@@ -368,11 +374,8 @@ def _read_disturbances(top: _Table, duration: float) -> Disturbances:
             continue
         magnitude[i] = sub.number("magnitude", what="N for x, y, z; N m for phi, theta, psi")
         onset[i] = sub.number("onset", 0.0)
-        if onset[i] < 0:
-            sub.value_error("onset", sub.data["onset"], "must be >= 0 s")
-        if magnitude[i] != 0.0 and onset[i] > duration:
-            sub.value_error("onset", sub.data["onset"], f"is beyond duration = {_fmt(duration)} s")
-    return table.build("", None, lambda: Disturbances(magnitude=tuple(magnitude), onset=tuple(onset)))
+    make = lambda: Disturbances(magnitude=tuple(magnitude), onset=tuple(onset))  # noqa: E731
+    return table.build("", None, make, _onset_keys(onset))
 
 
 def _read_noise(top: _Table) -> Noise | None:
@@ -382,17 +385,15 @@ def _read_noise(top: _Table) -> Noise | None:
     sd_raw = table.raw("sd", what="one number or 6 numbers for x, y, z, phi, theta, psi, in N / N m")
     if isinstance(sd_raw, list):
         sd = table.vector("sd", 6)
+        keys: dict[str, tuple[str, object]] = {
+            f"Noise.sd[{c}]": (f"noise.sd[{i}]", sd[i]) for i, c in enumerate(CHANNELS)
+        }
     else:
         sd = (table.number("sd"),) * 6
-    for c, v in zip(CHANNELS, sd, strict=True):
-        if v < 0:
-            table.value_error(
-                "sd", sd_raw, f"must be >= 0 (channel {c} is {_fmt(v)})" if len(set(sd)) > 1 else "must be >= 0"
-            )
+        keys = {f"Noise.sd[{c}]": ("noise.sd", sd_raw) for c in CHANNELS}
     seed = table.integer("seed", 0)
-    if seed < 0:
-        table.value_error("seed", seed, "must be >= 0")
-    return table.build("", None, lambda: Noise(sd=sd, seed=seed))
+    keys["Noise.seed"] = ("noise.seed", seed)
+    return table.build("", None, lambda: Noise(sd=sd, seed=seed), keys)
 
 
 def _read(data: dict[str, Any], source: str, default_name: str) -> Scenario:
@@ -400,19 +401,8 @@ def _read(data: dict[str, Any], source: str, default_name: str) -> Scenario:
     name = top.string("name", default_name)
     description = top.string("description", "")
     duration = top.number("duration", what="flight duration in s")
-    if duration <= 0:
-        top.value_error("duration", data["duration"], "must be > 0 s")
     rate_hz = top.number("rate_hz", 1000.0)
-    if rate_hz <= 0:
-        top.value_error("rate_hz", data["rate_hz"], "must be > 0 Hz")
     substeps = top.integer("substeps", 1)
-    if not 1 <= substeps <= 1000:
-        top.value_error("substeps", substeps, "must be in [1, 1000]")
-    steps = control_periods(duration, rate_hz)
-    if steps < 1:
-        top.fail("duration * rate_hz", f"= {_fmt(duration * rate_hz)} must give at least one control period")
-    if steps > Scenario.MAX_SAMPLES:
-        top.fail("duration * rate_hz", f"= {_fmt(duration * rate_hz)} periods is more than {Scenario.MAX_SAMPLES}")
     uncertainty = top.boolean("uncertainty", True)
 
     state = top.table("initial_state", _STATE_KEYS, required=True)
@@ -421,22 +411,42 @@ def _read(data: dict[str, Any], source: str, default_name: str) -> Scenario:
     attitude = state.vector("attitude", 3, what="[phi, theta, psi] in rad")
     velocity = state.vector("velocity", 3, [0.0, 0.0, 0.0])
     attitude_rate = state.vector("attitude_rate", 3, [0.0, 0.0, 0.0])
-    if abs(attitude[0]) > 1.5 or abs(attitude[1]) > 1.5:
-        state.value_error("attitude", list(attitude), "must have |phi| and |theta| <= 1.5 rad (flight envelope)")
 
     trajectory = _read_trajectory(top)
-    disturbances = _read_disturbances(top, duration)
+    disturbances = _read_disturbances(top)
     noise = _read_noise(top)
     plant = _read_vehicle(top)
     plant.update(_read_air(top))
     sensors = _read_sensors(top)
     gains = _read_overrides(top, "gains", Gains)
-    try:
-        return Scenario(
+    initial_state = position + attitude + velocity + attitude_rate
+    keys = {
+        "Scenario.duration": ("duration", duration),
+        "Scenario.rate_hz": ("rate_hz", rate_hz),
+        "Scenario.substeps": ("substeps", substeps),
+        "Scenario.payload": ("vehicle.payload", plant.get("payload", 0.0)),
+        "Scenario.drag": ("air.drag", list(plant.get("drag", ()))),
+        "Scenario.wind": ("air.wind", _MISSING),
+    }
+    for i, c in enumerate(CHANNELS):
+        keys[f"Scenario.disturbances.onset[{c}]"] = (f"disturbances.{c}.onset", disturbances.onset[i])
+    for i, label in enumerate(STATE_LABELS):
+        group = i // 3
+        keys[f"Scenario.initial_state.{label}"] = (
+            f"initial_state.{_STATE_KEYS[group]}",
+            list(initial_state[3 * group : 3 * group + 3]),
+        )
+    if plant.get("actuators") is not None:
+        for key, value in plant["actuators"].as_dict().items():
+            keys[f"Scenario.actuators.{key}"] = (f"vehicle.actuators.{key}", value)
+    return top.build(
+        "",
+        None,
+        lambda: Scenario(
             name=name,
             description=description,
             trajectory=trajectory,
-            initial_state=position + attitude + velocity + attitude_rate,
+            initial_state=initial_state,
             duration=duration,
             gains=gains,
             sensors=sensors,
@@ -446,9 +456,9 @@ def _read(data: dict[str, Any], source: str, default_name: str) -> Scenario:
             noise=noise,
             rate_hz=rate_hz,
             substeps=substeps,
-        )
-    except ParameterError as exc:  # a check above should have caught it first
-        raise ScenarioError(f"{source}: {exc}") from None
+        ),
+        keys,
+    )
 
 
 def parse_scenario(text: str, source: str = "<string>", default_name: str = "scenario") -> Scenario:

@@ -15,8 +15,8 @@ from .scenario import Scenario
 
 __all__ = ["simulate", "CONTROLLERS", "BACKENDS", "record_every"]
 
-CONTROLLERS = ("rbfnn-intsmc", "pd-intsmc", "bs-nlhinf", "intbs-nlhinf", "se3")
-"""The controllers quadctl implements (docs/controllers.md)."""
+CONTROLLERS: tuple[str, ...] = tuple(_core.controller_names())
+"""The controllers quadctl implements (docs/controllers.md), in the core's order."""
 BACKENDS = ("rust", "reference")
 """``rust``: the compiled core. ``reference``: the pure-Python implementation that checks it."""
 

@@ -18,8 +18,9 @@ from .params import Gains, QuadParams, check_finite, check_positive
 
 __all__ = ["Actuators", "Vehicle", "LAYOUTS", "vehicle", "vehicles"]
 
-LAYOUTS = ("+", "x")
-"""Rotor layouts: ``"+"`` rotors on the body axes (the paper's eq. 1), ``"x"`` between them."""
+LAYOUTS: tuple[str, ...] = _core.LAYOUTS
+"""Rotor layouts (the core's ``Layout::ALL``): ``"+"`` rotors on the body axes (the paper's
+eq. 1), ``"x"`` between them."""
 
 
 @dataclass(frozen=True)

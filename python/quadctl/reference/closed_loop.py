@@ -49,7 +49,11 @@ ENVELOPE: tuple[tuple[str, float, str], ...] = (
     ("thetad", 500.0, "rad/s"),
     ("psid", 500.0, "rad/s"),
 )
-"""Flight envelope of algorithm.md section 8: ``(state name, bound on |value|, unit)`` in state order."""
+"""Flight envelope of algorithm.md section 8: ``(state name, bound on |value|, unit)`` in state order.
+
+The reference's own copy on purpose: it is an independent implementation of the model and its
+divergence test (tests/test_rules.py checks the bounds equal the core's ``ENVELOPE``). Whether a
+scenario's initial state lies inside is the core's check (``Scenario`` asks it)."""
 
 
 def envelope_violation(state: np.ndarray) -> str:

@@ -19,6 +19,9 @@ use crate::trajectory::{AnyTrajectory, Trajectory};
 /// Most control periods one flight may have (1e8: over a day at 1 kHz).
 pub const MAX_STEPS: u64 = 100_000_000;
 
+/// Most RK4 steps per control period.
+pub const MAX_SUBSTEPS: usize = 1000;
+
 /// Everything a flight needs except the controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Flight {
@@ -47,10 +50,11 @@ impl Flight {
         for v in self.initial_state.iter() {
             finite("initial_state", *v)?;
         }
-        if self.substeps == 0 || self.substeps > 1000 {
-            return Err(CoreError::Invalid {
+        if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
+            return Err(CoreError::OutOfRange {
                 field: "substeps",
-                reason: "must be an integer in [1, 1000]",
+                value: self.substeps as f64,
+                allowed: "an integer in [1, 1000]",
             });
         }
         self.plant
@@ -64,10 +68,11 @@ impl Flight {
             });
         }
         if let Some(v) = check_envelope(&self.initial_state) {
+            let (field, allowed) = ENVELOPE_FIELDS[v.index];
             return Err(CoreError::OutOfRange {
-                field: "initial_state",
+                field,
                 value: v.value,
-                allowed: "inside the flight envelope (|phi|, |theta| <= 1.5 rad, ...)",
+                allowed,
             });
         }
         Ok(*self)
@@ -151,6 +156,41 @@ pub struct Violation {
 /// Envelope bounds on `|x|` for each of the 12 states (docs/algorithm.md, section 8).
 pub const ENVELOPE: [f64; 12] = [
     1000.0, 1000.0, 1000.0, 1.5, 1.5, 100.0, 100.0, 100.0, 100.0, 500.0, 500.0, 500.0,
+];
+
+/// What [`Flight::validate`] names for an initial state outside [`ENVELOPE`]: the field of
+/// each state component and its allowed range (the bound of `ENVELOPE`, in words).
+pub const ENVELOPE_FIELDS: [(&str, &str); 12] = [
+    ("initial_state.x", "within +-1000 m (the flight envelope)"),
+    ("initial_state.y", "within +-1000 m (the flight envelope)"),
+    ("initial_state.z", "within +-1000 m (the flight envelope)"),
+    (
+        "initial_state.phi",
+        "within +-1.5 rad (the flight envelope)",
+    ),
+    (
+        "initial_state.theta",
+        "within +-1.5 rad (the flight envelope)",
+    ),
+    (
+        "initial_state.psi",
+        "within +-100 rad (the flight envelope)",
+    ),
+    ("initial_state.xd", "within +-100 m/s (the flight envelope)"),
+    ("initial_state.yd", "within +-100 m/s (the flight envelope)"),
+    ("initial_state.zd", "within +-100 m/s (the flight envelope)"),
+    (
+        "initial_state.phid",
+        "within +-500 rad/s (the flight envelope)",
+    ),
+    (
+        "initial_state.thetad",
+        "within +-500 rad/s (the flight envelope)",
+    ),
+    (
+        "initial_state.psid",
+        "within +-500 rad/s (the flight envelope)",
+    ),
 ];
 
 /// The first state component outside the envelope, if any.
@@ -446,6 +486,21 @@ fn stopped(status: Status, k: u64, h: f64, t: f64, fault: Option<Fault>) -> Outc
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn envelope_fields_state_the_envelope_bounds() {
+        for (i, (field, allowed)) in ENVELOPE_FIELDS.iter().enumerate() {
+            assert!(
+                field.ends_with(crate::controller::guard::STATE_NAMES[i]),
+                "{field}"
+            );
+            assert!(
+                allowed.contains(&format!("+-{} ", ENVELOPE[i])),
+                "{allowed} vs {}",
+                ENVELOPE[i]
+            );
+        }
+    }
     use crate::controller::{AnyController, ControllerKind, Gains};
 
     pub(crate) fn paper_4_1() -> Flight {
@@ -694,6 +749,12 @@ mod tests {
             ..paper_4_1()
         };
         assert_eq!(bad.validate().unwrap_err().field(), "substeps");
+        let mut tilted = paper_4_1();
+        tilted.initial_state[4] = -1.6;
+        assert_eq!(
+            tilted.validate().unwrap_err().field(),
+            "initial_state.theta"
+        );
         let mut harmonic = crate::trajectory::Harmonic::paper_4_1();
         harmonic.omega = f64::NAN;
         let bad = Flight {

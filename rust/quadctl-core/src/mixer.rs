@@ -26,6 +26,9 @@ pub enum Layout {
 }
 
 impl Layout {
+    /// Every layout, in a stable order.
+    pub const ALL: [Layout; 2] = [Layout::Plus, Layout::X];
+
     /// The name used in Python and in scenario files.
     pub fn name(self) -> &'static str {
         match self {
@@ -100,6 +103,14 @@ pub fn unmix(u: &[f64; 4], p: &QuadParams) -> [f64; 4] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn layout_names_round_trip() {
+        for l in Layout::ALL {
+            assert_eq!(Layout::from_name(l.name()), Some(l));
+        }
+        assert_eq!(Layout::from_name("h"), None);
+    }
 
     #[test]
     fn round_trip() {

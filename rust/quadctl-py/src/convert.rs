@@ -130,8 +130,10 @@ pub fn gains(d: &Bound<'_, PyDict>) -> PyResult<Gains> {
         network_inputs: {
             let name: String = get(d, c, "network_inputs")?;
             NetworkInputs::from_name(&name).ok_or_else(|| {
+                let names: Vec<&str> = NetworkInputs::ALL.iter().map(|n| n.name()).collect();
                 parameter_error(format!(
-                    "gains.network_inputs must be 'paper' or 'errors', got {name:?}"
+                    "gains.network_inputs must be one of {}, got {name:?}",
+                    quoted(&names)
                 ))
             })?
         },
@@ -200,8 +202,10 @@ pub fn actuators(d: &Bound<'_, PyDict>) -> PyResult<Actuators> {
         omega_max: get(d, c, "omega_max")?,
         motor_tau: get(d, c, "motor_tau")?,
         layout: Layout::from_name(&layout).ok_or_else(|| {
+            let names: Vec<&str> = Layout::ALL.iter().map(|l| l.name()).collect();
             parameter_error(format!(
-                "actuators.layout must be '+' or 'x', got {layout:?}"
+                "actuators.layout must be one of {}, got {layout:?}",
+                quoted(&names)
             ))
         })?,
     }
@@ -269,11 +273,8 @@ pub fn flight(d: &Bound<'_, PyDict>) -> PyResult<Flight> {
     };
     let s0: [f64; 12] = get_fixed::<12>(d, c, "initial_state")?;
     let substeps: i64 = get(d, c, "substeps")?;
-    if !(1..=1000).contains(&substeps) {
-        return Err(parameter_error(format!(
-            "flight.substeps must be in [1, 1000], got {substeps}"
-        )));
-    }
+    // A negative count is out of range like 0 (Flight::validate names it and the range).
+    let substeps = usize::try_from(substeps).unwrap_or(0);
     Flight {
         params: params(&sub("params")?)?,
         trajectory: trajectory(&sub("trajectory")?)?,
@@ -285,12 +286,21 @@ pub fn flight(d: &Bound<'_, PyDict>) -> PyResult<Flight> {
         },
         uncertainty: get(d, c, "uncertainty")?,
         rate_hz: get(d, c, "rate_hz")?,
-        substeps: substeps as usize,
+        substeps,
         duration: get(d, c, "duration")?,
         plant: plant(d)?,
     }
     .validate()
     .map_err(core_error)
+}
+
+/// `'a', 'b'`: names as a message lists them.
+fn quoted(names: &[&str]) -> String {
+    names
+        .iter()
+        .map(|n| format!("'{n}'"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 pub fn vec3(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<Vector3<f64>> {

@@ -42,9 +42,23 @@ pub fn internal_error(message: impl Into<String>) -> PyErr {
     })
 }
 
+/// A `ParameterError` with `message` whose `field` attribute is `field` (the dotted name the
+/// message starts with), so that a caller can say where in its own input the value came from.
+pub fn field_error(field: &str, message: impl Into<String>) -> PyErr {
+    let message = message.into();
+    Python::attach(|py| {
+        let made = class(py, &PARAMETER_ERROR, "ParameterError")
+            .and_then(|cls| cls.bind(py).call1((message, field)));
+        match made {
+            Ok(exc) => PyErr::from_value(exc),
+            Err(e) => e,
+        }
+    })
+}
+
 /// The core's validation error, as a `ParameterError` naming the field.
 pub fn core_error(e: CoreError) -> PyErr {
-    parameter_error(e.to_string())
+    field_error(e.field(), e.to_string())
 }
 
 /// Run `f`, turning a panic into an error value so that it never unwinds into Python.

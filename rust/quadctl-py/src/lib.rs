@@ -8,6 +8,7 @@ mod convert;
 mod errors;
 mod flights;
 mod interrupt;
+mod rules;
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
@@ -483,6 +484,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_debug_panic, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_flight, m)?)?;
+    rules::add_constants(m)?;
     m.add_class::<PyController>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

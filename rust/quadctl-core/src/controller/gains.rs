@@ -15,6 +15,9 @@ pub enum NetworkInputs {
 }
 
 impl NetworkInputs {
+    /// Every choice, in a stable order.
+    pub const ALL: [NetworkInputs; 2] = [NetworkInputs::Paper, NetworkInputs::Errors];
+
     pub fn name(self) -> &'static str {
         match self {
             NetworkInputs::Paper => "paper",

@@ -52,6 +52,16 @@ pub const FLAG_THRUST_LIMIT: u8 = 16;
 pub const FLAG_ATTITUDE_SATURATED: u8 = 32;
 /// Bit of [`Diagnostics::flags`]: the allocation cut the yaw moment.
 pub const FLAG_YAW_SATURATED: u8 = 64;
+/// Every `FLAG_*` bit with its name (without the prefix), for bindings that export them.
+pub const FLAGS: [(&str, u8); 7] = [
+    ("PHI_CLAMP", FLAG_PHI_CLAMP),
+    ("THETA_CLAMP", FLAG_THETA_CLAMP),
+    ("THRUST_FLOOR", FLAG_THRUST_FLOOR),
+    ("TILT_LIMIT", FLAG_TILT_LIMIT),
+    ("THRUST_LIMIT", FLAG_THRUST_LIMIT),
+    ("ATTITUDE_SATURATED", FLAG_ATTITUDE_SATURATED),
+    ("YAW_SATURATED", FLAG_YAW_SATURATED),
+];
 
 /// What a controller reports about its last update, besides its output.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -342,5 +352,15 @@ mod tests {
             ControllerKind::from_name("pid").unwrap_err().field(),
             "controller"
         );
+    }
+
+    #[test]
+    fn flags_are_distinct_single_bits() {
+        let mut seen = 0u8;
+        for (name, bit) in FLAGS {
+            assert_eq!(bit.count_ones(), 1, "{name}");
+            assert_eq!(seen & bit, 0, "{name} repeats a bit");
+            seen |= bit;
+        }
     }
 }
