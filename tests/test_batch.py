@@ -151,9 +151,9 @@ def test_an_invalid_draw_fails_its_row_and_the_sweep_goes_on():
     assert set(r.table["status"][bad]) == {"invalid"}
     for i in np.flatnonzero(bad):
         v = float(m[i])
-        assert r.table["message"][i] == f"params.m = {v!r}: QuadParams.m must be > 0, got {v!r}"
+        assert r.table["message"][i] == f"params.m = {v!r}: QuadParams.m must be finite and > 0, got {v!r}"
         assert np.isnan(r.table["pos_rms_total"][i])
-        with pytest.raises(batch.InvalidDraw, match="QuadParams.m must be > 0"):
+        with pytest.raises(batch.InvalidDraw, match="QuadParams.m must be finite and > 0"):
             batch.run_scenario(BASE.replace(duration=4.0), int(i), vary, seed=4)
     assert list(r.failed) == list(np.flatnonzero(bad | (r.table["status"] != "completed")))
     good = int(np.flatnonzero(~bad)[0])

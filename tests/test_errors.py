@@ -14,12 +14,12 @@ S = quadctl.scenario("paper-4.1")
 @pytest.mark.parametrize(
     ("make", "match"),
     [
-        (lambda: quadctl.QuadParams(m=-0.74), r"QuadParams\.m must be > 0"),
-        (lambda: quadctl.QuadParams(ixx=0.0), r"QuadParams\.ixx must be > 0"),
+        (lambda: quadctl.QuadParams(m=-0.74), r"QuadParams\.m must be finite and > 0"),
+        (lambda: quadctl.QuadParams(ixx=0.0), r"QuadParams\.ixx must be finite and > 0"),
         (lambda: quadctl.QuadParams(g=float("nan")), r"QuadParams\.g must be finite"),
         (lambda: quadctl.QuadParams(izz=float("inf")), r"QuadParams\.izz must be finite"),
         (lambda: quadctl.QuadParams(m="heavy"), r"QuadParams\.m must be a real number"),
-        (lambda: quadctl.Gains(kv=0.0), r"Gains\.kv must be > 0"),
+        (lambda: quadctl.Gains(kv=0.0), r"Gains\.kv must be finite and > 0"),
         (lambda: quadctl.Gains(centers=(0.0, 1.0)), r"Gains\.centers must have exactly 7"),
         (lambda: S.replace(rate_hz=0.0), r"Scenario\.rate_hz must be > 0"),
         (lambda: S.replace(rate_hz=-100.0), r"Scenario\.rate_hz must be > 0"),
@@ -61,8 +61,8 @@ SE3_GAINS = ("se3_kp_xy", "se3_kp_z", "se3_kd_xy", "se3_kd_z", "se3_kr", "se3_kw
 @pytest.mark.parametrize(
     ("value", "match"),
     [
-        (0.0, "must be > 0"),
-        (-544.0, "must be > 0"),
+        (0.0, "must be finite and > 0"),
+        (-544.0, "must be finite and > 0"),
         (float("nan"), "must be finite"),
         (float("inf"), "must be finite"),
         ("stiff", "must be a real number"),

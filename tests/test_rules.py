@@ -87,3 +87,27 @@ def test_number_of_periods_is_checked_by_the_core():
     with pytest.raises(ParameterError, match=r"Scenario\.duration must be such that"):
         CALM.replace(duration=1.0e5 + 1.0, rate_hz=1000.0)
     assert CALM.replace(duration=0.0005).steps == 1  # round half away from zero, as the core
+
+
+@pytest.mark.parametrize(
+    ("make", "config", "check", "field"),
+    [
+        (lambda: quadctl.QuadParams(izz=-1.0), {**quadctl.QuadParams().as_dict(), "izz": -1.0}, "params", "izz"),
+        (lambda: quadctl.Gains(tilt_max=1.5), None, "gains", "tilt_max"),
+        (lambda: quadctl.Gains(accel_ff=1.5), None, "gains", "accel_ff"),
+        (lambda: quadctl.Gains(w_max=-1.0), None, "gains", "w_max"),
+        (lambda: quadctl.Actuators(omega_max=100.0, omega_min=100.0), None, "actuators", "omega_min"),
+    ],
+)
+def test_dataclass_ranges_are_the_cores_with_the_dataclass_name(make, config, check, field):
+    """QuadParams, Gains and Actuators check types in Python and ask the core for the ranges:
+    the message is the core's, under the dataclass's name."""
+    owner = {"params": "QuadParams", "gains": "Gains", "actuators": "Actuators"}[check]
+    with pytest.raises(ParameterError) as info:
+        make()
+    assert info.value.field == f"{owner}.{field}"
+    if config is not None:
+        with pytest.raises(ParameterError) as core:
+            getattr(_core, f"validate_{check}")(config)
+        assert core.value.field == f"{check}.{field}"
+        assert str(info.value) == f"{owner}.{field} {core.value.reason}"

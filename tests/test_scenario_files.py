@@ -389,7 +389,11 @@ BAD_FILES = [
         _edit("x = { magnitude = 5.0, onset = 5.0 }", "x = 5.0"),
         "disturbances.x must be a table",
     ),
-    ("negative mass", _edit("m = 0.74", "m = -0.74"), "params.m = -0.74 is invalid: QuadParams.m must be > 0"),
+    (
+        "negative mass",
+        _edit("m = 0.74", "m = -0.74"),
+        "params.m = -0.74 is invalid: QuadParams.m must be finite and > 0",
+    ),
     ("zero inertia", _edit("m = 0.74", "ixx = 0"), "params.ixx = 0"),
     ("zero rate_hz", _edit("rate_hz = 1000.0", "rate_hz = 0"), "rate_hz = 0 must be > 0"),
     ("negative duration", _edit("duration = 40.0", "duration = -1"), "duration = -1 must be > 0"),

@@ -54,11 +54,11 @@ def test_every_preset_is_documented_with_its_numbers():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"omega_max": -1.0}, r"Actuators\.omega_max must be > 0"),
+        ({"omega_max": -1.0}, r"Actuators\.omega_max must be finite and > 0"),
         ({"omega_max": math.nan}, r"Actuators\.omega_max must be finite"),
-        ({"omega_max": 100.0, "omega_min": 100.0}, r"Actuators\.omega_min must be in \[0, omega_max = 100\)"),
+        ({"omega_max": 100.0, "omega_min": 100.0}, r"Actuators\.omega_min must be in \[0, omega_max\) rad/s, got 100"),
         ({"omega_max": 100.0, "omega_min": -5.0}, r"Actuators\.omega_min must be in \[0"),
-        ({"omega_max": 100.0, "motor_tau": -0.01}, r"Actuators\.motor_tau must be >= 0"),
+        ({"omega_max": 100.0, "motor_tau": -0.01}, r"Actuators\.motor_tau must be finite and >= 0"),
         ({"omega_max": 100.0, "motor_tau": math.inf}, r"Actuators\.motor_tau must be finite"),
         ({"omega_max": 100.0, "layout": "h"}, r"Actuators\.layout must be one of '\+', 'x', got 'h'"),
         ({"omega_max": "fast"}, r"Actuators\.omega_max must be a real number"),

@@ -58,6 +58,15 @@ def validate_flight(flight: _Config) -> None:
     """Check a flight as the core checks every flight; a ``ParameterError`` whose ``field``
     names the value (``"initial_state.phi"``, ``"actuators.motor_tau"``, ...)."""
 
+def validate_params(params: _Config) -> None:
+    """The ranges of ``QuadParams`` (error ``field``: ``"params.<name>"``)."""
+
+def validate_gains(gains: _Config) -> None:
+    """The ranges of ``Gains`` (error ``field``: ``"gains.<name>"``)."""
+
+def validate_actuators(actuators: _Config) -> None:
+    """The ranges of ``Actuators`` (error ``field``: ``"actuators.<name>"``)."""
+
 def simulate(
     flight: _Config, gains: _Config, controller: str, record_every: int | None = 1, metrics: _Config | None = None
 ) -> dict[str, Any]: ...

@@ -8,12 +8,13 @@ so a bad value fails where it is written, with the field's name and its allowed 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 from . import _core
 from .errors import ParameterError
 
-__all__ = ["QuadParams", "Gains", "check_positive", "check_finite"]
+__all__ = ["QuadParams", "Gains", "check_positive", "check_finite", "check_with_the_core"]
 
 
 def check_finite(owner: str, name: str, value: object) -> float:
@@ -33,6 +34,18 @@ def check_positive(owner: str, name: str, value: object) -> float:
     if value <= 0.0:
         raise ParameterError(f"{owner}.{name} must be > 0, got {value!r}", f"{owner}.{name}")
     return value
+
+
+def check_with_the_core(owner: str, prefix: str, check: Callable[[dict[str, object]], None], config: dict) -> None:
+    """Run the core's range check ``check`` (``_core.validate_params``, ...) on ``config``; its
+    error, about field ``prefix.name``, is raised again as ``owner.name`` (``QuadParams.m``)."""
+    try:
+        check(config)
+    except ParameterError as exc:
+        if exc.field is None or not exc.field.startswith(prefix + "."):
+            raise
+        field = f"{owner}.{exc.field[len(prefix) + 1 :]}"
+        raise ParameterError(f"{field} {exc.reason}", field) from None
 
 
 @dataclass(frozen=True)
@@ -57,7 +70,8 @@ class QuadParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            object.__setattr__(self, f.name, check_positive("QuadParams", f.name, getattr(self, f.name)))
+            object.__setattr__(self, f.name, check_finite("QuadParams", f.name, getattr(self, f.name)))
+        check_with_the_core("QuadParams", "params", _core.validate_params, self.as_dict())
 
     def as_dict(self) -> dict[str, float]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -120,28 +134,16 @@ class Gains:
     network_inputs: str = "paper"
     accel_ff: float = 0.0
 
-    _OFF_AT_ZERO = ("tilt_max", "adapt_sigma", "adapt_emod", "w_max", "accel_ff")
-
     def __post_init__(self) -> None:
+        """Types and shapes here; the ranges are the core's (``Gains::validate``)."""
         for f in fields(self):
-            if f.name in ("centers", "network_inputs") or f.name in self._OFF_AT_ZERO:
-                continue
-            object.__setattr__(self, f.name, check_positive("Gains", f.name, getattr(self, f.name)))
-        for name in self._OFF_AT_ZERO:
-            value = check_finite("Gains", name, getattr(self, name))
-            if value < 0:
-                raise ParameterError(f"Gains.{name} must be >= 0 (0: off, the paper's law), got {value!r}")
-            object.__setattr__(self, name, value)
-        if not self.tilt_max < 1.5:
-            raise ParameterError(
-                f"Gains.tilt_max must be in [0, 1.5) rad (0: the paper's eq. 25), got {self.tilt_max!r}"
-            )
-        if self.accel_ff > 1.0:
-            raise ParameterError(f"Gains.accel_ff must be in [0, 1] (0: the paper's eq. 20), got {self.accel_ff!r}")
-        if self.network_inputs not in _core.NETWORK_INPUTS:
+            if f.name not in ("centers", "network_inputs"):
+                object.__setattr__(self, f.name, check_finite("Gains", f.name, getattr(self, f.name)))
+        if not isinstance(self.network_inputs, str):
             raise ParameterError(
                 f"Gains.network_inputs must be one of {', '.join(map(repr, _core.NETWORK_INPUTS))}, "
-                f"got {self.network_inputs!r}"
+                f"got {self.network_inputs!r}",
+                "Gains.network_inputs",
             )
         centers = self.centers
         if isinstance(centers, (str, bytes)) or not hasattr(centers, "__iter__"):
@@ -150,6 +152,7 @@ class Gains:
         if len(centers) != 7:
             raise ParameterError(f"Gains.centers must have exactly 7 values (J = 7), got {len(centers)}")
         object.__setattr__(self, "centers", centers)
+        check_with_the_core("Gains", "gains", _core.validate_gains, {**self.as_dict(), "centers": list(centers)})
 
     def as_dict(self) -> dict[str, object]:
         return {f.name: getattr(self, f.name) for f in fields(self)}

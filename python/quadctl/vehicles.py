@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields
 
 from . import _core
 from .errors import ParameterError
-from .params import Gains, QuadParams, check_finite, check_positive
+from .params import Gains, QuadParams, check_finite, check_with_the_core
 
 __all__ = ["Actuators", "Vehicle", "LAYOUTS", "vehicle", "vehicles"]
 
@@ -39,22 +39,15 @@ class Actuators:
     layout: str = "+"
 
     def __post_init__(self) -> None:
-        omega_max = check_positive("Actuators", "omega_max", self.omega_max)
-        omega_min = check_finite("Actuators", "omega_min", self.omega_min)
-        if not 0.0 <= omega_min < omega_max:
+        """Types here; the ranges are the core's (``Actuators::validate``)."""
+        for name in ("omega_max", "omega_min", "motor_tau"):
+            object.__setattr__(self, name, check_finite("Actuators", name, getattr(self, name)))
+        if not isinstance(self.layout, str):
             raise ParameterError(
-                f"Actuators.omega_min must be in [0, omega_max = {omega_max:g}) rad/s, got {omega_min!r}"
+                f"Actuators.layout must be one of {', '.join(map(repr, LAYOUTS))}, got {self.layout!r}",
+                "Actuators.layout",
             )
-        motor_tau = check_finite("Actuators", "motor_tau", self.motor_tau)
-        if motor_tau < 0.0:
-            raise ParameterError(f"Actuators.motor_tau must be >= 0 s (0: no lag), got {motor_tau!r}")
-        if self.layout not in LAYOUTS:
-            raise ParameterError(
-                f"Actuators.layout must be one of {', '.join(map(repr, LAYOUTS))}, got {self.layout!r}"
-            )
-        object.__setattr__(self, "omega_max", omega_max)
-        object.__setattr__(self, "omega_min", omega_min)
-        object.__setattr__(self, "motor_tau", motor_tau)
+        check_with_the_core("Actuators", "actuators", _core.validate_actuators, self.as_dict())
 
     def as_dict(self) -> dict[str, object]:
         return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -13,7 +13,7 @@ use quadctl_core::plant::{Actuators, Air, PlantConfig, SensorNoise, Sensors, Win
 use quadctl_core::trajectory::{Axis, Harmonic, Waypoints};
 use quadctl_core::{AnyTrajectory, Flight, Gains, QuadParams, State};
 
-use crate::errors::{core_error, parameter_error};
+use crate::errors::{core_error, field_error, parameter_error};
 
 /// `d[key]` extracted as `T`, or a `ParameterError` naming `ctx.key`.
 pub fn get<'py, T>(d: &Bound<'py, PyDict>, ctx: &str, key: &str) -> PyResult<T>
@@ -131,10 +131,13 @@ pub fn gains(d: &Bound<'_, PyDict>) -> PyResult<Gains> {
             let name: String = get(d, c, "network_inputs")?;
             NetworkInputs::from_name(&name).ok_or_else(|| {
                 let names: Vec<&str> = NetworkInputs::ALL.iter().map(|n| n.name()).collect();
-                parameter_error(format!(
-                    "gains.network_inputs must be one of {}, got {name:?}",
-                    quoted(&names)
-                ))
+                field_error(
+                    "gains.network_inputs",
+                    format!(
+                        "gains.network_inputs must be one of {}, got '{name}'",
+                        quoted(&names)
+                    ),
+                )
             })?
         },
     }
@@ -203,10 +206,13 @@ pub fn actuators(d: &Bound<'_, PyDict>) -> PyResult<Actuators> {
         motor_tau: get(d, c, "motor_tau")?,
         layout: Layout::from_name(&layout).ok_or_else(|| {
             let names: Vec<&str> = Layout::ALL.iter().map(|l| l.name()).collect();
-            parameter_error(format!(
-                "actuators.layout must be one of {}, got {layout:?}",
-                quoted(&names)
-            ))
+            field_error(
+                "actuators.layout",
+                format!(
+                    "actuators.layout must be one of {}, got '{layout}'",
+                    quoted(&names)
+                ),
+            )
         })?,
     }
     .validate()

@@ -485,6 +485,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(flights::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(rules::validate_flight, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_params, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_actuators, m)?)?;
     rules::add_constants(m)?;
     m.add_class::<PyController>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

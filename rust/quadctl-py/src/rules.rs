@@ -20,6 +20,24 @@ pub fn validate_flight(flight: &Bound<'_, PyDict>) -> PyResult<()> {
     convert::flight(flight).map(|_| ())
 }
 
+/// Check a vehicle's parameters (`QuadParams`); the error's `field` is `params.<name>`.
+#[pyfunction]
+pub fn validate_params(params: &Bound<'_, PyDict>) -> PyResult<()> {
+    convert::params(params).map(|_| ())
+}
+
+/// Check the gains (`Gains`); the error's `field` is `gains.<name>`.
+#[pyfunction]
+pub fn validate_gains(gains: &Bound<'_, PyDict>) -> PyResult<()> {
+    convert::gains(gains).map(|_| ())
+}
+
+/// Check the rotors (`Actuators`); the error's `field` is `actuators.<name>`.
+#[pyfunction]
+pub fn validate_actuators(actuators: &Bound<'_, PyDict>) -> PyResult<()> {
+    convert::actuators(actuators).map(|_| ())
+}
+
 /// Add the constants to module `m`.
 pub fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();

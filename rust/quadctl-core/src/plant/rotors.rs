@@ -26,16 +26,16 @@ pub struct Actuators {
 impl Actuators {
     /// `0 <= omega_min < omega_max`, both finite; `motor_tau` finite and `>= 0`.
     pub fn validate(&self) -> Result<Self, CoreError> {
-        non_negative("actuators.omega_min", self.omega_min)?;
         positive("actuators.omega_max", self.omega_max)?;
-        non_negative("actuators.motor_tau", self.motor_tau)?;
-        if self.omega_min >= self.omega_max {
+        // Also false for NaN.
+        if !(self.omega_min >= 0.0 && self.omega_min < self.omega_max) {
             return Err(CoreError::OutOfRange {
                 field: "actuators.omega_min",
                 value: self.omega_min,
-                allowed: "below actuators.omega_max",
+                allowed: "in [0, omega_max) rad/s",
             });
         }
+        non_negative("actuators.motor_tau", self.motor_tau)?;
         Ok(*self)
     }
 
