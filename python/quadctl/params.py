@@ -8,20 +8,23 @@ so a bad value fails where it is written, with the field's name and its allowed 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
+from . import _core
 from .errors import ParameterError
 
-__all__ = ["QuadParams", "Gains", "check_positive", "check_finite"]
+__all__ = ["QuadParams", "Gains", "check_positive", "check_finite", "check_with_the_core"]
 
 
 def check_finite(owner: str, name: str, value: object) -> float:
     """Return ``value`` as a float, or raise naming ``owner.name`` if it is not a finite number."""
+    field = f"{owner}.{name}"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{owner}.{name} must be a real number, got {type(value).__name__}")
+        raise ParameterError(f"{field} must be a real number, got {type(value).__name__}", field)
     value = float(value)
     if not math.isfinite(value):
-        raise ParameterError(f"{owner}.{name} must be finite, got {value!r}")
+        raise ParameterError(f"{field} must be finite, got {value!r}", field)
     return value
 
 
@@ -29,8 +32,20 @@ def check_positive(owner: str, name: str, value: object) -> float:
     """Return ``value`` as a float, or raise naming ``owner.name`` unless it is finite and > 0."""
     value = check_finite(owner, name, value)
     if value <= 0.0:
-        raise ParameterError(f"{owner}.{name} must be > 0, got {value!r}")
+        raise ParameterError(f"{owner}.{name} must be > 0, got {value!r}", f"{owner}.{name}")
     return value
+
+
+def check_with_the_core(owner: str, prefix: str, check: Callable[[dict[str, object]], None], config: dict) -> None:
+    """Run the core's range check ``check`` (``_core.validate_params``, ...) on ``config``; its
+    error, about field ``prefix.name``, is raised again as ``owner.name`` (``QuadParams.m``)."""
+    try:
+        check(config)
+    except ParameterError as exc:
+        if exc.field is None or not exc.field.startswith(prefix + "."):
+            raise
+        field = f"{owner}.{exc.field[len(prefix) + 1 :]}"
+        raise ParameterError(f"{field} {exc.reason}", field) from None
 
 
 @dataclass(frozen=True)
@@ -55,7 +70,8 @@ class QuadParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            object.__setattr__(self, f.name, check_positive("QuadParams", f.name, getattr(self, f.name)))
+            object.__setattr__(self, f.name, check_finite("QuadParams", f.name, getattr(self, f.name)))
+        check_with_the_core("QuadParams", "params", _core.validate_params, self.as_dict())
 
     def as_dict(self) -> dict[str, float]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -118,26 +134,17 @@ class Gains:
     network_inputs: str = "paper"
     accel_ff: float = 0.0
 
-    _OFF_AT_ZERO = ("tilt_max", "adapt_sigma", "adapt_emod", "w_max", "accel_ff")
-
     def __post_init__(self) -> None:
+        """Types and shapes here; the ranges are the core's (``Gains::validate``)."""
         for f in fields(self):
-            if f.name in ("centers", "network_inputs") or f.name in self._OFF_AT_ZERO:
-                continue
-            object.__setattr__(self, f.name, check_positive("Gains", f.name, getattr(self, f.name)))
-        for name in self._OFF_AT_ZERO:
-            value = check_finite("Gains", name, getattr(self, name))
-            if value < 0:
-                raise ParameterError(f"Gains.{name} must be >= 0 (0: off, the paper's law), got {value!r}")
-            object.__setattr__(self, name, value)
-        if not self.tilt_max < 1.5:
+            if f.name not in ("centers", "network_inputs"):
+                object.__setattr__(self, f.name, check_finite("Gains", f.name, getattr(self, f.name)))
+        if not isinstance(self.network_inputs, str):
             raise ParameterError(
-                f"Gains.tilt_max must be in [0, 1.5) rad (0: the paper's eq. 25), got {self.tilt_max!r}"
+                f"Gains.network_inputs must be one of {', '.join(map(repr, _core.NETWORK_INPUTS))}, "
+                f"got {self.network_inputs!r}",
+                "Gains.network_inputs",
             )
-        if self.accel_ff > 1.0:
-            raise ParameterError(f"Gains.accel_ff must be in [0, 1] (0: the paper's eq. 20), got {self.accel_ff!r}")
-        if self.network_inputs not in ("paper", "errors"):
-            raise ParameterError(f"Gains.network_inputs must be 'paper' or 'errors', got {self.network_inputs!r}")
         centers = self.centers
         if isinstance(centers, (str, bytes)) or not hasattr(centers, "__iter__"):
             raise ParameterError("Gains.centers must be a sequence of 7 finite numbers")
@@ -145,6 +152,7 @@ class Gains:
         if len(centers) != 7:
             raise ParameterError(f"Gains.centers must have exactly 7 values (J = 7), got {len(centers)}")
         object.__setattr__(self, "centers", centers)
+        check_with_the_core("Gains", "gains", _core.validate_gains, {**self.as_dict(), "centers": list(centers)})
 
     def as_dict(self) -> dict[str, object]:
         return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -10,6 +10,7 @@ mod errors;
 mod flights;
 mod interrupt;
 mod python_controller;
+mod rules;
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
@@ -548,6 +549,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(flights::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(flights::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(python_controller::simulate_python, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_flight, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_params, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_actuators, m)?)?;
+    rules::add_constants(m)?;
     m.add_class::<PyController>()?;
     m.add_class::<episodes::PyEpisodes>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
