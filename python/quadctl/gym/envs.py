@@ -237,8 +237,11 @@ def make_config(
         spread = tuple(float(v) for v in initial_spread)
         if len(spread) != 12 or not all(math.isfinite(v) and v >= 0 for v in spread):
             raise ParameterError(f"initial_spread must be 12 finite values >= 0, got {initial_spread!r}")
-    if max(abs(s.initial_state[3]) + spread[3], abs(s.initial_state[4]) + spread[4]) > 1.5:
-        raise ParameterError("initial_spread: the initial roll and pitch must stay within 1.5 rad (flight envelope)")
+    tilt_bound = min(_core.ENVELOPE[3], _core.ENVELOPE[4])  # the core's flight envelope
+    if max(abs(s.initial_state[3]) + spread[3], abs(s.initial_state[4]) + spread[4]) > tilt_bound:
+        raise ParameterError(
+            f"initial_spread: the initial roll and pitch must stay within {tilt_bound:g} rad (flight envelope)"
+        )
     weights = dict(REWARD_WEIGHTS)
     for key, value in (reward or {}).items():
         if key not in REWARD_WEIGHTS:
