@@ -105,53 +105,39 @@ fn bench_updates(c: &mut Criterion) {
         disturbances: Disturbances::default(),
         ..paper
     };
-    let mut group = c.benchmark_group("update");
-    for kind in ControllerKind::ALL {
-        let flight = if kind == ControllerKind::Se3 {
-            undisturbed
-        } else {
-            paper
-        };
-        let (snapshot, samples) = mid_flight(kind, &flight);
-        let mut i = 0;
-        // Each batch starts from the controller as it was at 12 s, so its integrators and
-        // weights do not run away however many iterations criterion asks for.
-        group.bench_function(kind.name(), |b| {
-            b.iter_batched_ref(
-                || snapshot.ctrl.clone(),
-                |ctrl| {
-                    let x = &samples[i % SAMPLES];
-                    i += 1;
-                    black_box(ctrl.update(black_box(x.t), black_box(&x.s), black_box(&x.r)))
-                },
-                BatchSize::SmallInput,
-            )
-        });
+    // "try_update" is the same with the guard: input checks, a copy of the controller, output
+    // and state checks.
+    for (group_name, guarded) in [("update", false), ("try_update", true)] {
+        let mut group = c.benchmark_group(group_name);
+        for kind in ControllerKind::ALL {
+            let flight = if kind == ControllerKind::Se3 {
+                undisturbed
+            } else {
+                paper
+            };
+            let (snapshot, samples) = mid_flight(kind, &flight);
+            let mut i = 0;
+            // Each batch starts from the controller as it was at 12 s, so its integrators and
+            // weights do not run away however many iterations criterion asks for.
+            group.bench_function(kind.name(), |b| {
+                b.iter_batched_ref(
+                    || snapshot.ctrl.clone(),
+                    |ctrl| {
+                        let x = &samples[i % SAMPLES];
+                        i += 1;
+                        let (t, s, r) = (black_box(x.t), black_box(&x.s), black_box(&x.r));
+                        if guarded {
+                            black_box(ctrl.try_update(t, s, r).ok());
+                        } else {
+                            black_box(ctrl.update(t, s, r));
+                        }
+                    },
+                    BatchSize::SmallInput,
+                )
+            });
+        }
+        group.finish();
     }
-    group.finish();
-    // The same with the guard: input checks, a copy of the controller, output and state checks.
-    let mut group = c.benchmark_group("try_update");
-    for kind in ControllerKind::ALL {
-        let flight = if kind == ControllerKind::Se3 {
-            undisturbed
-        } else {
-            paper
-        };
-        let (snapshot, samples) = mid_flight(kind, &flight);
-        let mut i = 0;
-        group.bench_function(kind.name(), |b| {
-            b.iter_batched_ref(
-                || snapshot.ctrl.clone(),
-                |ctrl| {
-                    let x = &samples[i % SAMPLES];
-                    i += 1;
-                    black_box(ctrl.try_update(black_box(x.t), black_box(&x.s), black_box(&x.r)))
-                },
-                BatchSize::SmallInput,
-            )
-        });
-    }
-    group.finish();
 }
 
 fn bench_plant(c: &mut Criterion) {

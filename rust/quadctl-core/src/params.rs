@@ -21,21 +21,25 @@ pub struct QuadParams {
 
 impl Default for QuadParams {
     fn default() -> Self {
-        Self {
-            m: 0.74,
-            g: 9.81,
-            d: 0.2,
-            ixx: 0.004,
-            iyy: 0.004,
-            izz: 0.0084,
-            b: 2.98e-6,
-            kappa: 1.14e-7,
-            omega_max: 1200.0,
-        }
+        Self::TABLE_1
     }
 }
 
 impl QuadParams {
+    /// The paper's Table 1 with Luukkonen's rotor coefficients (the default, and the `paper`
+    /// vehicle preset).
+    pub const TABLE_1: QuadParams = QuadParams {
+        m: 0.74,
+        g: 9.81,
+        d: 0.2,
+        ixx: 0.004,
+        iyy: 0.004,
+        izz: 0.0084,
+        b: 2.98e-6,
+        kappa: 1.14e-7,
+        omega_max: 1200.0,
+    };
+
     /// Every field must be finite and positive.
     pub fn validate(&self) -> Result<Self, CoreError> {
         positive("params.m", self.m)?;

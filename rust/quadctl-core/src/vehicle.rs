@@ -20,17 +20,7 @@ pub const PRESETS: [Vehicle; 5] = [PAPER, CRAZYFLIE, HUMMINGBIRD, PX4_SIH, X500]
 /// The paper's Table 1 with Luukkonen's rotor coefficients; ideal actuators.
 pub const PAPER: Vehicle = Vehicle {
     name: "paper",
-    params: QuadParams {
-        m: 0.74,
-        g: 9.81,
-        d: 0.2,
-        ixx: 0.004,
-        iyy: 0.004,
-        izz: 0.0084,
-        b: 2.98e-6,
-        kappa: 1.14e-7,
-        omega_max: 1200.0,
-    },
+    params: QuadParams::TABLE_1,
     actuators: None,
 };
 
