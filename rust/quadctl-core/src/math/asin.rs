@@ -78,18 +78,7 @@ pub fn asin(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn ulps(a: f64, b: f64) -> u64 {
-        let key = |v: f64| {
-            let bits = v.to_bits() as i64;
-            if bits < 0 {
-                i64::MIN - bits
-            } else {
-                bits
-            }
-        };
-        key(a).abs_diff(key(b))
-    }
+    use crate::math::test_support::ulps;
 
     #[test]
     fn agrees_with_libm_within_one_ulp() {

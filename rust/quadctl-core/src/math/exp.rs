@@ -193,25 +193,7 @@ pub fn tanh_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn ulps(a: f64, b: f64) -> u64 {
-        let key = |v: f64| {
-            let bits = v.to_bits() as i64;
-            if bits < 0 {
-                i64::MIN - bits
-            } else {
-                bits
-            }
-        };
-        key(a).abs_diff(key(b))
-    }
-
-    fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*seed >> 11) as f64 / (1u64 << 53) as f64
-    }
+    use crate::math::test_support::{lcg, ulps};
 
     #[test]
     fn constants() {

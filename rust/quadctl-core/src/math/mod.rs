@@ -31,6 +31,31 @@ mod dd;
 mod exp;
 mod trig;
 
+/// Helpers of the kernels' unit tests.
+#[cfg(test)]
+pub(crate) mod test_support {
+    /// Distance in ulps between two finite doubles (ordered through their bit patterns).
+    pub fn ulps(a: f64, b: f64) -> u64 {
+        let key = |v: f64| {
+            let bits = v.to_bits() as i64;
+            if bits < 0 {
+                i64::MIN - bits
+            } else {
+                bits
+            }
+        };
+        key(a).abs_diff(key(b))
+    }
+
+    /// A uniform number in [0, 1) from a 64-bit LCG (test arguments, not the noise generator).
+    pub fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 pub use asin::asin;
 pub use exp::{exp, exp_lanes, tanh, tanh_lanes};
 pub use trig::{cos, sin, sincos, sincos_lanes, FAST_LIMIT as SINCOS_FAST_LIMIT};

@@ -218,24 +218,8 @@ mod tests {
     use crate::mixer::Layout;
 
     fn hummingbird() -> (QuadParams, Actuators) {
-        let p = QuadParams {
-            m: 0.5,
-            d: 0.17,
-            ixx: 3.65e-3,
-            iyy: 3.68e-3,
-            izz: 7.03e-3,
-            b: 5.57e-6,
-            kappa: 1.36e-7,
-            omega_max: 1500.0,
-            ..QuadParams::default()
-        };
-        let a = Actuators {
-            omega_min: 0.0,
-            omega_max: 1500.0,
-            motor_tau: 0.005,
-            layout: Layout::Plus,
-        };
-        (p, a)
+        let v = crate::vehicle::HUMMINGBIRD;
+        (v.params, v.actuators.unwrap())
     }
 
     fn rotor_plant(a: Actuators, rate_hz: f64, substeps: usize) -> Plant {

@@ -114,24 +114,8 @@ mod tests {
     use super::*;
 
     fn crazyflie_like() -> (QuadParams, Actuators) {
-        let p = QuadParams {
-            m: 0.03,
-            d: 0.043,
-            ixx: 1.43e-5,
-            iyy: 1.43e-5,
-            izz: 2.89e-5,
-            b: 2.3e-8,
-            kappa: 7.8e-10,
-            omega_max: 2500.0,
-            ..QuadParams::default()
-        };
-        let a = Actuators {
-            omega_min: 0.0,
-            omega_max: 2500.0,
-            motor_tau: 0.072,
-            layout: Layout::X,
-        };
-        (p, a)
+        let v = crate::vehicle::CRAZYFLIE;
+        (v.params, v.actuators.unwrap())
     }
 
     #[test]
