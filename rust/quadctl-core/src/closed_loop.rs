@@ -8,9 +8,8 @@ use nalgebra::Vector3;
 use crate::controller::guard::check_inputs;
 use crate::controller::{Controller, Diagnostics, Fault};
 use crate::disturbance::Disturbances;
-use crate::dynamics::{attitude, EulerTrig, External, HeldInput, State};
+use crate::dynamics::{attitude, EulerTrig, State};
 use crate::error::{finite, positive, CoreError};
-use crate::integrator::rk4_substeps;
 use crate::math::round;
 use crate::params::QuadParams;
 use crate::plant::{Plant, PlantConfig, PlantState};
@@ -130,16 +129,17 @@ impl Flight {
         force: Vector3<f64>,
         torque: Vector3<f64>,
     ) -> State {
-        let h = self.period();
-        let ext = External {
+        crate::plant::rigid_body_period(
+            &self.params,
+            self.uncertainty,
+            self.period(),
+            self.substeps,
+            s,
+            k,
+            u,
             force,
             torque,
-            uncertainty: self.uncertainty,
-        };
-        let p = self.params;
-        let held = HeldInput::new(u, &p, &ext);
-        let mut f = held.rhs(&p);
-        rk4_substeps(&mut f, k as f64 * h, s, h, self.substeps)
+        )
     }
 }
 

@@ -3,7 +3,8 @@
 
 use nalgebra::{Matrix3, SVector, Vector3};
 
-use crate::math::{sin, sincos, sincos_lanes};
+use crate::integrator::{Stage, StagedRhs};
+use crate::math::{sin, sincos, sincos_lanes, sincos_shifted};
 use crate::params::QuadParams;
 
 /// The 12-state `[x, y, z, phi, theta, psi, xd, yd, zd, phid, thetad, psid]`.
@@ -65,6 +66,78 @@ impl EulerTrig {
             sp,
             cp,
         }
+    }
+
+    /// The sines and cosines of `eta + delta` from those of `eta` (`self`) by the angle
+    /// addition formulas ([`sincos_shifted`]): an RK4 stage's attitude is the step's plus a
+    /// small increment `delta = h/2 k` or `h k`. Within 2 ulps of `EulerTrig::new(eta + delta)`
+    /// (of the exact sum); a component of `delta` past
+    /// [`SHIFT_LIMIT`](crate::math::SHIFT_LIMIT) takes the full `sincos` of the rounded sum.
+    #[inline(always)]
+    pub fn shifted(&self, eta: &Vector3<f64>, delta: &Vector3<f64>) -> Self {
+        let ([sf, st, sp], [cf, ct, cp]) = sincos_shifted(
+            [eta[0], eta[1], eta[2]],
+            [self.sf, self.st, self.sp],
+            [self.cf, self.ct, self.cp],
+            [delta[0], delta[1], delta[2]],
+        );
+        Self {
+            sf,
+            cf,
+            st,
+            ct,
+            sp,
+            cp,
+        }
+    }
+
+    /// `eta_dd` of eq. (26), `M^-1 (tau - C eta_d - D_eta)`, in the equivalent Newton-Euler
+    /// form (docs/algorithm.md 3): with the body rates `omega = W eta_d` and the body moment
+    /// `M_b + W^-T tau` (`tau` a generalized torque, `M_b` a body moment, e.g. the rotors'),
+    /// Euler's equations `I omega_dot = M - omega x (I omega)` and
+    /// `eta_dd = W^-1 (omega_dot - Wdot eta_d)`, multiplied out:
+    ///
+    /// ```text
+    /// psi_dd   = (Sphi omega_dot2 + Cphi omega_dot3 + thetad (phid + Stheta psid)) / Ctheta
+    /// theta_dd = Cphi omega_dot2 - Sphi omega_dot3 - Ctheta phid psid
+    /// phi_dd   = omega_dot1 + Ctheta thetad psid + Stheta psi_dd
+    /// ```
+    ///
+    /// `W^-T` and `W^-1` share one `1 / Ctheta`. Equal to `solve3(M, tau - C eta_d)`
+    /// analytically (`C eta_d` is the Coriolis vector `Mdot eta_d - 1/2 grad(eta_d^T M eta_d)`
+    /// of `M = W^T I W`); about half the arithmetic. Not finite at `theta = +-pi/2`.
+    #[inline(always)]
+    pub fn euler_acceleration(
+        &self,
+        eta_d: &Vector3<f64>,
+        tau: &Vector3<f64>,
+        m_b: &Vector3<f64>,
+        inertia: &Inertia,
+    ) -> Vector3<f64> {
+        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
+        let (fd, td, pd) = (eta_d[0], eta_d[1], eta_d[2]);
+        let inv_ct = 1.0 / ct;
+        // omega = W eta_d.
+        let ct_pd = ct * pd;
+        let w1 = fd - st * pd;
+        let w2 = cf * td + sf * ct_pd;
+        let w3 = cf * ct_pd - sf * td;
+        // M = M_b + W^-T tau (tau_to_body_moment with the shared 1 / Ctheta).
+        let q = (tau[2] + st * tau[0]) * inv_ct;
+        let m1 = m_b[0] + tau[0];
+        let m2 = m_b[1] + (cf * tau[1] + sf * q);
+        let m3 = m_b[2] + (cf * q - sf * tau[1]);
+        // Euler's equations, I omega_dot = M - omega x (I omega).
+        let [i1, i2, i3] = inertia.inverse;
+        let [g1, g2, g3] = inertia.gyroscopic;
+        let wd1 = m1 * i1 + g1 * (w2 * w3);
+        let wd2 = m2 * i2 + g2 * (w3 * w1);
+        let wd3 = m3 * i3 + g3 * (w1 * w2);
+        // eta_dd = W^-1 (omega_dot - Wdot eta_d).
+        let psi_dd = ((sf * wd2 + cf * wd3) + td * (fd + st * pd)) * inv_ct;
+        let theta_dd = (cf * wd2 - sf * wd3) - ct_pd * fd;
+        let phi_dd = (wd1 + ct_pd * td) + st * psi_dd;
+        Vector3::new(phi_dd, theta_dd, psi_dd)
     }
 
     /// The third column of `R_BE` (eq. 2): the thrust direction in the earth frame.
@@ -285,39 +358,70 @@ pub struct External {
 }
 
 /// The state derivative: `xi_dd = (T/m) R e3 - g e3 - Delta - D_xi/m` (eqs. 6, 12) and
-/// `eta_dd = M^-1 (tau - C eta_d - D_eta)` (eq. 26). `u = [T, tau1, tau2, tau3]`.
+/// `eta_dd = M^-1 (tau - C eta_d - D_eta)` (eq. 26, in its Newton-Euler form:
+/// [`EulerTrig::euler_acceleration`]). `u = [T, tau1, tau2, tau3]`.
 ///
-/// Returns a non-finite derivative if `M` is singular (`theta = +-pi/2`); the closed loop's
-/// envelope stops a flight well before that. An integrator that evaluates many stages under
-/// the same `u` and `ext` should build the [`HeldInput`] once instead.
+/// Returns a non-finite derivative at `theta = +-pi/2` (where `M` is singular); the closed
+/// loop's envelope stops a flight well before that. An integrator that evaluates many stages
+/// under the same `u` and `ext` should build the [`HeldInput`] once instead.
 pub fn state_derivative(t: f64, s: &State, u: &[f64; 4], p: &QuadParams, ext: &External) -> State {
     HeldInput::new(u, p, ext).state_derivative(t, s, p)
 }
 
+/// What Euler's equations need of the principal inertias: `1 / I_i` and the gyroscopic
+/// coefficients `(I_j - I_k) / I_i` of `omega_j omega_k` (`(i, j, k)` cyclic), computed once
+/// per control period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inertia {
+    /// `[1 / Ixx, 1 / Iyy, 1 / Izz]`.
+    pub inverse: [f64; 3],
+    /// `[(Iyy - Izz) / Ixx, (Izz - Ixx) / Iyy, (Ixx - Iyy) / Izz]`.
+    pub gyroscopic: [f64; 3],
+}
+
+impl Inertia {
+    /// The inertias of vehicle `p`.
+    #[inline]
+    pub fn new(p: &QuadParams) -> Self {
+        let inverse = [1.0 / p.ixx, 1.0 / p.iyy, 1.0 / p.izz];
+        Self {
+            inverse,
+            gyroscopic: [
+                (p.iyy - p.izz) * inverse[0],
+                (p.izz - p.ixx) * inverse[1],
+                (p.ixx - p.iyy) * inverse[2],
+            ],
+        }
+    }
+}
+
 /// The control and the disturbances as the plant sees them over one control period (they are
-/// held constant: docs/algorithm.md 5), with the divisions by the mass done once for all the
-/// RK4 stages of the period.
+/// held constant: docs/algorithm.md 5), with the divisions by the mass and the inertias done
+/// once for all the RK4 stages of the period.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HeldInput {
     /// `T / m` (m/s^2).
-    thrust_per_mass: f64,
+    pub(crate) thrust_per_mass: f64,
     /// `D_xi / m` (m/s^2).
-    force_per_mass: Vector3<f64>,
-    /// `tau = [tau1, tau2, tau3]` (N m).
-    torque: Vector3<f64>,
-    /// `D_eta` (N m).
-    disturbance_torque: Vector3<f64>,
-    uncertainty: bool,
+    pub(crate) force_per_mass: Vector3<f64>,
+    /// The generalized torque `tau - D_eta` (N m).
+    pub(crate) torque: Vector3<f64>,
+    /// A body moment on top of `torque` (N m): the rotors', zero for the paper's plant.
+    pub(crate) body_moment: Vector3<f64>,
+    pub(crate) inertia: Inertia,
+    pub(crate) uncertainty: bool,
 }
 
 impl HeldInput {
     /// Control `u = [T, tau1, tau2, tau3]` and what else acts (`ext`) on vehicle `p`.
+    #[inline]
     pub fn new(u: &[f64; 4], p: &QuadParams, ext: &External) -> Self {
         Self {
             thrust_per_mass: u[0] / p.m,
             force_per_mass: ext.force / p.m,
-            torque: Vector3::new(u[1], u[2], u[3]),
-            disturbance_torque: ext.torque,
+            torque: Vector3::new(u[1], u[2], u[3]) - ext.torque,
+            body_moment: Vector3::zeros(),
+            inertia: Inertia::new(p),
             uncertainty: ext.uncertainty,
         }
     }
@@ -325,30 +429,25 @@ impl HeldInput {
     /// [`state_derivative`] under this input at time `t`.
     pub fn state_derivative(&self, t: f64, s: &State, p: &QuadParams) -> State {
         let sin_t = if self.uncertainty { sin(t) } else { 0.0 };
-        self.derivative_with_sine(sin_t, s, p)
-    }
-
-    /// The right-hand side `f(t, s)` for an integrator. It remembers `sin t` of the
-    /// uncertainty for the last stage time, since RK4 evaluates the middle of every step
-    /// twice (`k2`, `k3`).
-    pub fn rhs<'a>(&'a self, p: &'a QuadParams) -> impl FnMut(f64, &State) -> State + 'a {
-        let mut last = (f64::NAN, 0.0);
-        move |t: f64, s: &State| {
-            if self.uncertainty && t != last.0 {
-                last = (t, sin(t));
-            }
-            self.derivative_with_sine(last.1, s, p)
-        }
-    }
-
-    /// The derivative given `sin t` (used only by the uncertainty). The sines and cosines of
-    /// the attitude are computed once ([`EulerTrig`]) for `R e3`, `M` and `C`.
-    fn derivative_with_sine(&self, sin_t: f64, s: &State, p: &QuadParams) -> State {
         self.derivative_with_trig(sin_t, s, p, &EulerTrig::new(&attitude(s)))
     }
 
-    /// The derivative given `sin t` and the sines and cosines of the attitude of `s` (for a
-    /// plant that needs them for more than the rigid body, such as the rotors' `tau = W^T M_b`).
+    /// The right-hand side for RK4 ([`crate::integrator::rk4_substeps_staged`]): the sines
+    /// and cosines of the attitude and of `t` (the uncertainty) in full at the start of each
+    /// step, by the addition formulas at the later stages ([`StageSines`]).
+    #[inline(always)]
+    pub fn rhs<'a>(&'a self, p: &'a QuadParams) -> RigidBodyRhs<'a> {
+        RigidBodyRhs {
+            held: self,
+            p,
+            drag: None,
+            sines: StageSines::UNSET,
+        }
+    }
+
+    /// The derivative given `sin t` (used only by the uncertainty) and the sines and cosines
+    /// of the attitude of `s`.
+    #[inline(always)]
     pub fn derivative_with_trig(
         &self,
         sin_t: f64,
@@ -362,13 +461,156 @@ impl HeldInput {
         if self.uncertainty {
             acc -= uncertainty_from_sine(sin_t, s);
         }
-        let m = trig.mass_matrix(p);
-        let rhs = self.torque - trig.coriolis_vector(&eta_d, p) - self.disturbance_torque;
-        let eta_dd = solve3(&m, &rhs);
+        let eta_dd =
+            trig.euler_acceleration(&eta_d, &self.torque, &self.body_moment, &self.inertia);
         State::from_column_slice(&[
             s[6], s[7], s[8], s[9], s[10], s[11], acc[0], acc[1], acc[2], eta_dd[0], eta_dd[1],
             eta_dd[2],
         ])
+    }
+}
+
+/// The sines and cosines an RK4 step needs at each of its stages: those of the attitude
+/// `eta` (eq. 2's `R e3`, `W`) and `sin t` of the uncertainty (Example 4.1). A step computes
+/// them in full at its start (`sincos` of the three angles and of `t`); the later stages are at
+/// `eta + delta` (`delta = h/2 k` or `h k`) and `t + h/2`, `t + h`, whose sines follow from the
+/// start's by the angle addition formulas ([`sincos_shifted`]) to 2 ulps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageSines {
+    eta: Vector3<f64>,
+    trig: EulerTrig,
+    /// `sin t`, `sin(t + h/2)`, `sin(t + h)` (zero without the uncertainty).
+    sin_t: [f64; 3],
+}
+
+impl StageSines {
+    /// At the start `(t, eta)` of a step of `dt`; `sin t` only `with_time`.
+    #[inline(always)]
+    pub fn start(t: f64, dt: f64, eta: &Vector3<f64>, with_time: bool) -> Self {
+        let sin_t = if with_time {
+            let (s, c) = sincos(t);
+            let ([half], _) = sincos_shifted([t], [s], [c], [0.5 * dt]);
+            let ([end], _) = sincos_shifted([t], [s], [c], [dt]);
+            [s, half, end]
+        } else {
+            [0.0; 3]
+        };
+        Self {
+            eta: *eta,
+            trig: EulerTrig::new(eta),
+            sin_t,
+        }
+    }
+
+    /// Before the first step (level, at rest, `t = 0`).
+    pub(crate) const UNSET: Self = Self {
+        eta: Vector3::new(0.0, 0.0, 0.0),
+        trig: EulerTrig {
+            sf: 0.0,
+            cf: 1.0,
+            st: 0.0,
+            ct: 1.0,
+            sp: 0.0,
+            cp: 1.0,
+        },
+        sin_t: [0.0; 3],
+    };
+
+    /// The attitude's trig at the step's start.
+    #[inline(always)]
+    pub fn trig(&self) -> EulerTrig {
+        self.trig
+    }
+
+    /// `sin t` at the step's start (zero without the uncertainty).
+    #[inline(always)]
+    pub fn sin_t(&self) -> f64 {
+        self.sin_t[0]
+    }
+
+    /// The attitude's trig and `sin t` at `stage`, whose attitude is the start's plus `delta`.
+    #[inline(always)]
+    pub fn at(&self, stage: Stage, delta: &Vector3<f64>) -> (EulerTrig, f64) {
+        let trig = self.trig().shifted(&self.eta, delta);
+        let sin_t = match stage {
+            Stage::Start => self.sin_t[0],
+            Stage::Half => self.sin_t[1],
+            Stage::End => self.sin_t[2],
+        };
+        (trig, sin_t)
+    }
+}
+
+/// Linear drag towards the wind's velocity, `F = -D (xi_d - v_wind)` (N, earth frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drag {
+    /// `diag(D)` (N s/m).
+    pub coefficients: [f64; 3],
+    /// `v_wind` (m/s), held over the control period.
+    pub wind: Vector3<f64>,
+}
+
+impl Drag {
+    /// The drag force at velocity `v`.
+    #[inline(always)]
+    pub fn force(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        Vector3::new(
+            -self.coefficients[0] * (v[0] - self.wind[0]),
+            -self.coefficients[1] * (v[1] - self.wind[1]),
+            -self.coefficients[2] * (v[2] - self.wind[2]),
+        )
+    }
+}
+
+/// The rigid body's 12-state right-hand side under a [`HeldInput`] as RK4 evaluates it
+/// ([`StagedRhs`]), with linear drag if the air has it.
+#[derive(Debug, Clone, Copy)]
+pub struct RigidBodyRhs<'a> {
+    held: &'a HeldInput,
+    p: &'a QuadParams,
+    /// The drag and the disturbance force `D_xi` it is added to.
+    drag: Option<(Drag, Vector3<f64>)>,
+    sines: StageSines,
+}
+
+impl RigidBodyRhs<'_> {
+    /// With `drag` acting besides the disturbance force `force` of the held input (eq. 12
+    /// subtracts `D_xi`; the drag is a force on the vehicle, so it enters with the opposite
+    /// sign: `D_xi = force - drag`).
+    #[inline(always)]
+    pub fn with_drag(self, drag: Option<Drag>, force: Vector3<f64>) -> Self {
+        Self {
+            drag: drag.map(|d| (d, force)),
+            ..self
+        }
+    }
+
+    #[inline(always)]
+    fn derivative(&self, sin_t: f64, s: &State, trig: &EulerTrig) -> State {
+        match &self.drag {
+            None => self.held.derivative_with_trig(sin_t, s, self.p, trig),
+            Some((d, force)) => {
+                let held = HeldInput {
+                    force_per_mass: (force - d.force(&velocity(s))) / self.p.m,
+                    ..*self.held
+                };
+                held.derivative_with_trig(sin_t, s, self.p, trig)
+            }
+        }
+    }
+}
+
+impl StagedRhs<12> for RigidBodyRhs<'_> {
+    #[inline(always)]
+    fn start(&mut self, t: f64, dt: f64, s: &State) -> State {
+        self.sines = StageSines::start(t, dt, &attitude(s), self.held.uncertainty);
+        self.derivative(self.sines.sin_t(), s, &self.sines.trig())
+    }
+
+    #[inline(always)]
+    fn stage(&mut self, stage: Stage, s: &State, delta: &State) -> State {
+        let (trig, sin_t) = self.sines.at(stage, &attitude(delta));
+        self.derivative(sin_t, s, &trig)
     }
 }
 
@@ -604,7 +846,67 @@ mod tests {
     }
 
     #[test]
-    fn the_integrator_right_hand_side_is_the_state_derivative() {
+    fn newton_euler_is_the_lagrange_euler_form() {
+        // eta_dd = W^-1 (I^-1 (W^-T tau - omega x I omega) - Wdot eta_d) and
+        // M^-1 (tau - C eta_d) with M = W^T I W are the same function: to rounding.
+        let p = params();
+        let inertia = Inertia::new(&p);
+        let mut rng = Lcg(10);
+        let mut worst = 0.0f64;
+        for i in 0..20_000 {
+            let eta = random_vector(&mut rng, 1.3, 3.0);
+            let eta_d = random_vector(&mut rng, 5.0, 5.0);
+            let tau = random_vector(&mut rng, 0.5, 0.5);
+            let d = random_vector(&mut rng, 0.2, 0.2);
+            // Half the cases with a body moment (the rotors') instead of a generalized torque.
+            let m_b = if i % 2 == 0 {
+                Vector3::zeros()
+            } else {
+                random_vector(&mut rng, 0.5, 0.5)
+            };
+            let trig = EulerTrig::new(&eta);
+            let got = trig.euler_acceleration(&eta_d, &(tau - d), &m_b, &inertia);
+            let generalized = tau + trig.body_moment_to_tau(&m_b);
+            let rhs = generalized - trig.coriolis_vector(&eta_d, &p) - d;
+            let expected = solve3(&mass_matrix(&eta, &p), &rhs);
+            let rel = (got - expected).abs().max() / expected.abs().max();
+            worst = worst.max(rel);
+            assert!(rel < 1e-12, "{got} vs {expected}: {rel:e}");
+        }
+        assert!(
+            worst > 0.0,
+            "two formulations do not round alike everywhere"
+        );
+        // Not finite where W is singular, as M^-1 is not.
+        let trig = EulerTrig::new(&Vector3::new(0.2, core::f64::consts::FRAC_PI_2, 0.1));
+        let trig = EulerTrig { ct: 0.0, ..trig };
+        let v = Vector3::new(1.0, 1.0, 1.0);
+        let bad = trig.euler_acceleration(&v, &v, &Vector3::zeros(), &inertia);
+        assert!(bad.iter().any(|x| !x.is_finite()));
+    }
+
+    #[test]
+    fn inertia_terms_are_euler_equations_coefficients() {
+        let p = params();
+        let i = Inertia::new(&p);
+        assert_eq!(i.inverse, [1.0 / p.ixx, 1.0 / p.iyy, 1.0 / p.izz]);
+        // Torque-free spin about a principal axis is steady; about x with a small y rate,
+        // omega_dot_z = (Ixx - Iyy) / Izz omega_x omega_y, and at eta = 0 (W = 1,
+        // Wdot eta_d = [0, 0, -phid thetad]) psi_dd = omega_dot_z + phid thetad.
+        let trig = EulerTrig::new(&Vector3::zeros());
+        let zero = Vector3::zeros();
+        let spin = trig.euler_acceleration(&Vector3::new(0.0, 0.0, 3.0), &zero, &zero, &i);
+        assert_eq!(spin, zero);
+        let wobble = trig.euler_acceleration(&Vector3::new(2.0, 0.5, 0.0), &zero, &zero, &i);
+        let expected_z = (p.ixx - p.iyy) / p.izz * 2.0 * 0.5 + 2.0 * 0.5;
+        assert!(
+            (wobble[2] - expected_z).abs() < 1e-15 * expected_z.abs(),
+            "{wobble}"
+        );
+    }
+
+    #[test]
+    fn the_staged_right_hand_side_is_the_state_derivative() {
         let p = params();
         let ext = External {
             force: Vector3::new(0.5, -1.0, 2.0),
@@ -615,14 +917,57 @@ mod tests {
         let held = HeldInput::new(&u, &p, &ext);
         let mut f = held.rhs(&p);
         let mut rng = Lcg(7);
-        // Repeated times, as RK4 asks for them, and new ones.
-        for t in [0.0, 0.5, 0.5, 1.0, 1.0, 1.5, 0.25] {
+        let dt = 1e-3;
+        for t in [0.0, 0.5, 1.0, 12.25, 39.999] {
+            for _ in 0..200 {
+                let mut s = State::zeros();
+                for v in s.iter_mut() {
+                    *v = rng.next(-1.0, 1.0);
+                }
+                s[5] = rng.next(-7.0, 7.0);
+                // At the start: the same sines, the same bits.
+                let k1 = f.start(t, dt, &s);
+                assert_eq!(k1, state_derivative(t, &s, &u, &p, &ext), "t = {t}");
+                // At a later stage: the addition formulas, to rounding.
+                for (stage, offset, rates) in [(Stage::Half, 0.5 * dt, 5.0), (Stage::End, dt, 50.0)]
+                {
+                    let mut delta = State::zeros();
+                    for v in delta.iter_mut() {
+                        *v = rng.next(-rates, rates) * offset;
+                    }
+                    let at = s + delta;
+                    let got = f.stage(stage, &at, &delta);
+                    let expected = state_derivative(t + offset, &at, &u, &p, &ext);
+                    let err = (got - expected).abs().max() / expected.abs().max();
+                    assert!(err < 1e-13, "t = {t}, {stage:?}: {err:e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_staged_step_is_the_plain_step_to_rounding() {
+        // One implementation of RK4 for both; the plant's stages differ from the plain ones
+        // only by rounding (the sines of `eta + delta` by the addition formulas).
+        let p = QuadParams::default();
+        let ext = External {
+            uncertainty: true,
+            ..External::default()
+        };
+        let u = [7.5, 0.002, -0.001, 0.0005];
+        let held = HeldInput::new(&u, &p, &ext);
+        let mut rng = Lcg(12);
+        for k in 0..2000u64 {
             let mut s = State::zeros();
             for v in s.iter_mut() {
                 *v = rng.next(-1.0, 1.0);
             }
-            let expected = state_derivative(t, &s, &u, &p, &ext);
-            assert_eq!(f(t, &s), expected, "t = {t}");
+            s[11] = rng.next(-20.0, 20.0); // psid up to 20 rad/s: some stages past the limit
+            let (t, h) = (k as f64 * 0.02, 1e-3);
+            let mut plain = |t: f64, s: &State| state_derivative(t, s, &u, &p, &ext);
+            let expected = crate::integrator::rk4_substeps(&mut plain, t, &s, h, 2);
+            let got = crate::integrator::rk4_substeps_staged(&mut held.rhs(&p), t, &s, h, 2);
+            assert!((got - expected).abs().max() < 1e-14, "{}", got - expected);
         }
     }
 

@@ -29,6 +29,7 @@
 mod asin;
 mod dd;
 mod exp;
+mod shift;
 mod trig;
 
 /// Helpers of the kernels' unit tests.
@@ -58,6 +59,7 @@ pub(crate) mod test_support {
 
 pub use asin::asin;
 pub use exp::{exp, exp_lanes, tanh, tanh_lanes};
+pub use shift::{sincos_shifted, SHIFT_LIMIT};
 pub use trig::{cos, sin, sincos, sincos_lanes, FAST_LIMIT as SINCOS_FAST_LIMIT};
 
 /// The correctly rounded square root (IEEE-754 requires it, so `std`'s instruction and the

@@ -20,10 +20,9 @@ pub use sensors::{SensorNoise, Sensors};
 
 use nalgebra::{SVector, Vector3};
 
-use crate::dynamics::{attitude, velocity, EulerTrig, External, HeldInput, State};
+use crate::dynamics::{velocity, Drag, EulerTrig, External, HeldInput, StageSines, State};
 use crate::error::{non_negative, CoreError};
-use crate::integrator::rk4_substeps;
-use crate::math::sin;
+use crate::integrator::{rk4_substeps_staged, Stage, StagedRhs};
 use crate::params::QuadParams;
 
 /// What the plant adds to the paper's rigid body; the default adds nothing.
@@ -88,6 +87,83 @@ pub struct Plant {
 /// Rigid body (12) and rotor speeds (4), integrated together.
 type Extended = SVector<f64, 16>;
 
+/// The paper's ideal plant over control period `k` (from `t = k h`): the rigid body of `p`
+/// under `u = [T, tau]` applied exactly and the disturbance `force`/`torque`, held over the
+/// period, by `substeps` RK4 steps. What `Flight::plant_step` and [`Plant::step`] (without
+/// rotors and air) both integrate.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn rigid_body_period(
+    p: &QuadParams,
+    uncertainty: bool,
+    h: f64,
+    substeps: usize,
+    s: &State,
+    k: u64,
+    u: &[f64; 4],
+    force: Vector3<f64>,
+    torque: Vector3<f64>,
+) -> State {
+    let ext = External {
+        force,
+        torque,
+        uncertainty,
+    };
+    let held = HeldInput::new(u, p, &ext);
+    rk4_substeps_staged(&mut held.rhs(p), k as f64 * h, s, h, substeps)
+}
+
+/// The rigid body with four lagging rotors (16 states) under a [`HeldInput`] whose thrust and
+/// body moment are replaced at every stage by those of the rotors' speeds.
+struct RotorRhs<'a> {
+    held: HeldInput,
+    p: &'a QuadParams,
+    actuators: Actuators,
+    commands: &'a [f64; 4],
+    drag: Option<Drag>,
+    /// The disturbance force `D_xi` the drag is added to.
+    force: Vector3<f64>,
+    sines: StageSines,
+}
+
+impl RotorRhs<'_> {
+    #[inline(always)]
+    fn derivative(&self, sin_t: f64, z: &Extended, trig: &EulerTrig) -> Extended {
+        let s = State::from_fn(|i, _| z[i]);
+        let omega = [z[12], z[13], z[14], z[15]];
+        let p = self.p;
+        let [thrust, mx, my, mz] = self.actuators.layout.wrench(&omega.map(|o| o * o), p);
+        let mut held = HeldInput {
+            thrust_per_mass: thrust / p.m,
+            body_moment: Vector3::new(mx, my, mz),
+            ..self.held
+        };
+        if let Some(d) = &self.drag {
+            held.force_per_mass = (self.force - d.force(&velocity(&s))) / p.m;
+        }
+        let ds = held.derivative_with_trig(sin_t, &s, p, trig);
+        let dw = self.actuators.speed_rates(&omega, self.commands);
+        Extended::from_fn(|i, _| if i < 12 { ds[i] } else { dw[i - 12] })
+    }
+}
+
+impl StagedRhs<16> for RotorRhs<'_> {
+    #[inline(always)]
+    fn start(&mut self, t: f64, dt: f64, z: &Extended) -> Extended {
+        let eta = Vector3::new(z[3], z[4], z[5]);
+        self.sines = StageSines::start(t, dt, &eta, self.held.uncertainty);
+        self.derivative(self.sines.sin_t(), z, &self.sines.trig())
+    }
+
+    #[inline(always)]
+    fn stage(&mut self, stage: Stage, z: &Extended, delta: &Extended) -> Extended {
+        let (trig, sin_t) = self
+            .sines
+            .at(stage, &Vector3::new(delta[3], delta[4], delta[5]));
+        self.derivative(sin_t, z, &trig)
+    }
+}
+
 impl Plant {
     /// The plant of vehicle `params` (as the controller knows it) with `config`, stepped once
     /// per control period `h` by `substeps` RK4 steps.
@@ -127,6 +203,11 @@ impl Plant {
 
     /// Integrate control period `k` (from `t = k h`) under the held control `u`, rotor
     /// commands `rotor_commands` (ignored without actuators), disturbance `force` and `torque`.
+    ///
+    /// The rigid body alone (12 states) unless the rotors lag: the paper's plant by
+    /// [`rigid_body_period`]; with drag, the drag at every stage; rotors without lag hold
+    /// their speeds, so their thrust and body moment are held over the period. Only rotors
+    /// with a motor lag integrate their speeds with the body (16 states).
     pub fn step(
         &self,
         x: &PlantState,
@@ -136,60 +217,81 @@ impl Plant {
         force: Vector3<f64>,
         torque: Vector3<f64>,
     ) -> PlantState {
-        let t = k as f64 * self.h;
         let p = &self.params;
         let gust = match &self.config.air.wind {
             Some(w) => w.next_gust(&x.gust, k + 1, self.h),
             None => x.gust,
         };
         if self.config.is_ideal() {
-            // The paper's plant, exactly as `Flight::plant_step` integrates it.
-            let ext = External {
-                force,
-                torque,
-                uncertainty: self.uncertainty,
-            };
-            let held = HeldInput::new(u, p, &ext);
-            let mut f = held.rhs(p);
             return PlantState {
-                body: rk4_substeps(&mut f, t, &x.body, self.h, self.substeps),
+                body: rigid_body_period(
+                    p,
+                    self.uncertainty,
+                    self.h,
+                    self.substeps,
+                    &x.body,
+                    k,
+                    u,
+                    force,
+                    torque,
+                ),
                 rotor_speeds: x.rotor_speeds,
                 gust,
             };
         }
+        let t = k as f64 * self.h;
         let air = self.config.air;
-        let v_wind = air
-            .wind
-            .map(|w| w.velocity(&x.gust))
-            .unwrap_or_else(Vector3::zeros);
-        let actuators = self.config.actuators;
-        let uncertainty = self.uncertainty;
-        let mut last_sine = (f64::NAN, 0.0);
-        let mut f = |t: f64, z: &Extended| -> Extended {
-            let s = State::from_fn(|i, _| z[i]);
-            let omega = [z[12], z[13], z[14], z[15]];
-            let trig = EulerTrig::new(&attitude(&s));
-            let applied = match &actuators {
-                Some(a) => a.thrust_and_tau(&omega, &trig, p),
-                None => *u,
+        let drag = (!air.is_still()).then(|| Drag {
+            coefficients: air.drag,
+            wind: air
+                .wind
+                .map(|w| w.velocity(&x.gust))
+                .unwrap_or_else(Vector3::zeros),
+        });
+        let ext = External {
+            force,
+            torque,
+            uncertainty: self.uncertainty,
+        };
+        let held = HeldInput::new(u, p, &ext);
+        let Some(a) = self.config.actuators else {
+            let mut f = held.rhs(p).with_drag(drag, force);
+            return PlantState {
+                body: rk4_substeps_staged(&mut f, t, &x.body, self.h, self.substeps),
+                rotor_speeds: x.rotor_speeds,
+                gust,
             };
-            // Eq. (12) subtracts D_xi; the drag is a force on the vehicle, so it enters with
-            // the opposite sign.
-            let ext = External {
-                force: force - air.drag_force(&velocity(&s), &v_wind),
-                torque,
-                uncertainty,
+        };
+        // The rotors make the thrust and a body moment; of the generalized torque only the
+        // disturbance's `-D_eta` is left.
+        let held = HeldInput {
+            torque: -torque,
+            ..held
+        };
+        if a.motor_tau == 0.0 {
+            // The speeds hold over the period: so do the thrust and the body moment.
+            let omega = x.rotor_speeds;
+            let [thrust, mx, my, mz] = a.layout.wrench(&omega.map(|o| o * o), p);
+            let held = HeldInput {
+                thrust_per_mass: thrust / p.m,
+                body_moment: Vector3::new(mx, my, mz),
+                ..held
             };
-            if uncertainty && t != last_sine.0 {
-                last_sine = (t, sin(t));
-            }
-            let ds =
-                HeldInput::new(&applied, p, &ext).derivative_with_trig(last_sine.1, &s, p, &trig);
-            let dw = match &actuators {
-                Some(a) => a.speed_rates(&omega, rotor_commands),
-                None => [0.0; 4],
+            let mut f = held.rhs(p).with_drag(drag, force);
+            return PlantState {
+                body: rk4_substeps_staged(&mut f, t, &x.body, self.h, self.substeps),
+                rotor_speeds: a.clip(&omega),
+                gust,
             };
-            Extended::from_fn(|i, _| if i < 12 { ds[i] } else { dw[i - 12] })
+        }
+        let mut f = RotorRhs {
+            held,
+            p,
+            actuators: a,
+            commands: rotor_commands,
+            drag,
+            force,
+            sines: StageSines::UNSET,
         };
         let z0 = Extended::from_fn(|i, _| {
             if i < 12 {
@@ -198,14 +300,10 @@ impl Plant {
                 x.rotor_speeds[i - 12]
             }
         });
-        let z = rk4_substeps(&mut f, t, &z0, self.h, self.substeps);
-        let omega = [z[12], z[13], z[14], z[15]];
+        let z = rk4_substeps_staged(&mut f, t, &z0, self.h, self.substeps);
         PlantState {
             body: State::from_fn(|i, _| z[i]),
-            rotor_speeds: match &actuators {
-                Some(a) => a.clip(&omega),
-                None => omega,
-            },
+            rotor_speeds: a.clip(&[z[12], z[13], z[14], z[15]]),
             gust,
         }
     }
@@ -214,7 +312,7 @@ impl Plant {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::state_derivative;
+    use crate::dynamics::{attitude, state_derivative};
     use crate::mixer::Layout;
 
     fn hummingbird() -> (QuadParams, Actuators) {
