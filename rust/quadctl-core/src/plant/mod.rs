@@ -440,6 +440,134 @@ mod tests {
         }
     }
 
+    /// The plant of `config` stepped the straightforward way: a plain `f(t, s)` of the 16
+    /// states that builds `tau = W^T M_b` from the rotors, the drag into `D_xi`, and calls
+    /// [`state_derivative`] (`M^-1 (tau - C eta_d - D_eta)`, `sin` of every stage time).
+    fn straightforward_step(
+        plant: &Plant,
+        x: &PlantState,
+        k: u64,
+        u: &[f64; 4],
+        commands: &[f64; 4],
+        force: Vector3<f64>,
+        torque: Vector3<f64>,
+    ) -> State {
+        let p = plant.params;
+        let air = plant.config.air;
+        let v_wind = air
+            .wind
+            .map(|w| w.velocity(&x.gust))
+            .unwrap_or_else(Vector3::zeros);
+        let mut f = |t: f64, z: &Extended| -> Extended {
+            let s = State::from_fn(|i, _| z[i]);
+            let omega = [z[12], z[13], z[14], z[15]];
+            let trig = EulerTrig::new(&attitude(&s));
+            let (applied, dw) = match &plant.config.actuators {
+                Some(a) => (
+                    a.thrust_and_tau(&omega, &trig, &p),
+                    a.speed_rates(&omega, commands),
+                ),
+                None => (*u, [0.0; 4]),
+            };
+            let ext = External {
+                force: force - air.drag_force(&velocity(&s), &v_wind),
+                torque,
+                uncertainty: plant.uncertainty,
+            };
+            let ds = state_derivative(t, &s, &applied, &p, &ext);
+            Extended::from_fn(|i, _| if i < 12 { ds[i] } else { dw[i - 12] })
+        };
+        let z0 = Extended::from_fn(|i, _| {
+            if i < 12 {
+                x.body[i]
+            } else {
+                x.rotor_speeds[i - 12]
+            }
+        });
+        let z = crate::integrator::rk4_substeps(
+            &mut f,
+            k as f64 * plant.h,
+            &z0,
+            plant.h,
+            plant.substeps,
+        );
+        State::from_fn(|i, _| z[i])
+    }
+
+    #[test]
+    fn every_plant_is_the_straightforward_formula_to_rounding() {
+        // Rotors with and without lag, drag and wind, with and without the uncertainty, over
+        // many states: one period of the fast path and of the plain one agree to rounding.
+        let (p, a) = hummingbird();
+        let air = Air {
+            drag: [0.2, 0.3, 0.1],
+            wind: Some(Wind {
+                mean: [3.0, 1.5, 0.0],
+                gust_sd: [1.0, 1.0, 0.3],
+                gust_time: 2.0,
+                seed: 7,
+            }),
+        };
+        let configs = [
+            PlantConfig::default(),
+            PlantConfig {
+                air,
+                ..PlantConfig::default()
+            },
+            PlantConfig {
+                actuators: Some(a),
+                ..PlantConfig::default()
+            },
+            PlantConfig {
+                actuators: Some(Actuators {
+                    motor_tau: 0.0,
+                    ..a
+                }),
+                air,
+                ..PlantConfig::default()
+            },
+            PlantConfig {
+                actuators: Some(a),
+                air,
+                ..PlantConfig::default()
+            },
+        ];
+        let mut seed = 21u64;
+        let mut next =
+            |lo: f64, hi: f64| lo + (hi - lo) * crate::math::test_support::lcg(&mut seed);
+        for (n, config) in configs.iter().enumerate() {
+            for uncertainty in [false, true] {
+                let plant = Plant::new(&p, config, uncertainty, 0.002, 1 + n % 2);
+                let hover = Actuators::hover_speed(&p);
+                for k in 0..300u64 {
+                    let mut x = plant.initial(&State::zeros());
+                    for v in x.body.iter_mut() {
+                        *v = next(-1.0, 1.0);
+                    }
+                    x.body[11] = next(-10.0, 10.0);
+                    x.rotor_speeds = core::array::from_fn(|_| hover * next(0.8, 1.2));
+                    let commands = core::array::from_fn(|_| hover * next(0.7, 1.3));
+                    let u = [
+                        next(3.0, 7.0),
+                        next(-0.1, 0.1),
+                        next(-0.1, 0.1),
+                        next(-0.01, 0.01),
+                    ];
+                    let force = Vector3::new(next(-1.0, 1.0), 0.0, next(-1.0, 1.0));
+                    let torque = Vector3::new(0.0, next(-0.05, 0.05), 0.0);
+                    let k = k * 37;
+                    let got = plant.step(&x, k, &u, &commands, force, torque).body;
+                    let want = straightforward_step(&plant, &x, k, &u, &commands, force, torque);
+                    let err = (got - want).abs().max();
+                    assert!(
+                        err < 1e-13,
+                        "config {n}, uncertainty {uncertainty}: {err:e}"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn drag_brings_the_vehicle_to_the_wind_speed() {
         let (p, _) = hummingbird();
