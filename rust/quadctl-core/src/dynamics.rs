@@ -473,71 +473,84 @@ impl HeldInput {
 /// The sines and cosines an RK4 step needs at each of its stages: those of the attitude
 /// `eta` (eq. 2's `R e3`, `W`) and `sin t` of the uncertainty (Example 4.1). A step computes
 /// them in full at its start (`sincos` of the three angles and of `t`); the later stages are at
-/// `eta + delta` (`delta = h/2 k` or `h k`) and `t + h/2`, `t + h`, whose sines follow from the
-/// start's by the angle addition formulas ([`sincos_shifted`]) to 2 ulps.
+/// `eta + delta` (`delta = h/2 k` or `h k`) and `t + h/2` or `t + h`, whose sines follow from
+/// the start's by the angle addition formulas ([`sincos_shifted`], to 2 ulps), the three
+/// angles and the time as the four lanes of one call (two SSE2 pairs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StageSines {
-    eta: Vector3<f64>,
-    trig: EulerTrig,
-    /// `sin t`, `sin(t + h/2)`, `sin(t + h)` (zero without the uncertainty).
-    sin_t: [f64; 3],
+    /// `[phi, theta, psi, t]` at the start.
+    x: [f64; 4],
+    /// Their sines and cosines (`sin t = 0`, `cos t = 1` without the uncertainty).
+    sin: [f64; 4],
+    cos: [f64; 4],
+    /// The step `dt`.
+    dt: f64,
 }
 
 impl StageSines {
     /// At the start `(t, eta)` of a step of `dt`; `sin t` only `with_time`.
     #[inline(always)]
     pub fn start(t: f64, dt: f64, eta: &Vector3<f64>, with_time: bool) -> Self {
-        let sin_t = if with_time {
-            let (s, c) = sincos(t);
-            let ([half], _) = sincos_shifted([t], [s], [c], [0.5 * dt]);
-            let ([end], _) = sincos_shifted([t], [s], [c], [dt]);
-            [s, half, end]
-        } else {
-            [0.0; 3]
-        };
+        let trig = EulerTrig::new(eta);
+        let (st, ct) = if with_time { sincos(t) } else { (0.0, 1.0) };
         Self {
-            eta: *eta,
-            trig: EulerTrig::new(eta),
-            sin_t,
+            x: [eta[0], eta[1], eta[2], if with_time { t } else { 0.0 }],
+            sin: [trig.sf, trig.st, trig.sp, st],
+            cos: [trig.cf, trig.ct, trig.cp, ct],
+            dt,
         }
     }
 
     /// Before the first step (level, at rest, `t = 0`).
     pub(crate) const UNSET: Self = Self {
-        eta: Vector3::new(0.0, 0.0, 0.0),
-        trig: EulerTrig {
-            sf: 0.0,
-            cf: 1.0,
-            st: 0.0,
-            ct: 1.0,
-            sp: 0.0,
-            cp: 1.0,
-        },
-        sin_t: [0.0; 3],
+        x: [0.0; 4],
+        sin: [0.0; 4],
+        cos: [1.0; 4],
+        dt: 0.0,
     };
 
     /// The attitude's trig at the step's start.
     #[inline(always)]
     pub fn trig(&self) -> EulerTrig {
-        self.trig
+        trig_of(&self.sin, &self.cos)
     }
 
     /// `sin t` at the step's start (zero without the uncertainty).
     #[inline(always)]
     pub fn sin_t(&self) -> f64 {
-        self.sin_t[0]
+        self.sin[3]
     }
 
-    /// The attitude's trig and `sin t` at `stage`, whose attitude is the start's plus `delta`.
+    /// The attitude's trig and `sin t` at `stage`, whose attitude is the start's plus `delta`
+    /// (bit for bit [`EulerTrig::shifted`], and `sin` of the time by the same formulas; the
+    /// time lane means nothing without the uncertainty, which then does not read it).
     #[inline(always)]
     pub fn at(&self, stage: Stage, delta: &Vector3<f64>) -> (EulerTrig, f64) {
-        let trig = self.trig().shifted(&self.eta, delta);
-        let sin_t = match stage {
-            Stage::Start => self.sin_t[0],
-            Stage::Half => self.sin_t[1],
-            Stage::End => self.sin_t[2],
+        let dt = match stage {
+            Stage::Start => 0.0,
+            Stage::Half => 0.5 * self.dt,
+            Stage::End => self.dt,
         };
-        (trig, sin_t)
+        let (s, c) = sincos_shifted(
+            self.x,
+            self.sin,
+            self.cos,
+            [delta[0], delta[1], delta[2], dt],
+        );
+        (trig_of(&s, &c), s[3])
+    }
+}
+
+/// The [`EulerTrig`] of the first three lanes.
+#[inline(always)]
+fn trig_of(s: &[f64; 4], c: &[f64; 4]) -> EulerTrig {
+    EulerTrig {
+        sf: s[0],
+        cf: c[0],
+        st: s[1],
+        ct: c[1],
+        sp: s[2],
+        cp: c[2],
     }
 }
 
@@ -941,6 +954,29 @@ mod tests {
                     let err = (got - expected).abs().max() / expected.abs().max();
                     assert!(err < 1e-13, "t = {t}, {stage:?}: {err:e}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn stage_sines_are_the_shifted_trig_and_the_shifted_time() {
+        let mut rng = Lcg(13);
+        for i in 0..5000 {
+            let eta = random_vector(&mut rng, 1.4, 6.0);
+            let dt = [1e-3, 2e-3, 0.05][i % 3]; // the last past the polynomials' limit
+            let t = rng.next(0.0, 100.0);
+            let sines = StageSines::start(t, dt, &eta, true);
+            assert_eq!(sines.trig(), EulerTrig::new(&eta));
+            assert_eq!(sines.sin_t().to_bits(), sin(t).to_bits());
+            for (stage, offset) in [(Stage::Half, 0.5 * dt), (Stage::End, dt)] {
+                let delta = random_vector(&mut rng, 0.02, 0.02);
+                let (trig, sin_t) = sines.at(stage, &delta);
+                assert_eq!(trig, EulerTrig::new(&eta).shifted(&eta, &delta));
+                let (s, c) = sincos(t);
+                let ([expected], _) = sincos_shifted([t], [s], [c], [offset]);
+                assert_eq!(sin_t.to_bits(), expected.to_bits());
+                // And the sine of the stage's time to rounding (of t + offset: ulp(100) / 2).
+                assert!((sin_t - sin(t + offset)).abs() < 1e-14);
             }
         }
     }
