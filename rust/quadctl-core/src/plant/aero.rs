@@ -92,11 +92,11 @@ impl Air {
     /// The drag force at velocity `v` in wind `v_wind` (N).
     #[inline]
     pub fn drag_force(&self, v: &Vector3<f64>, v_wind: &Vector3<f64>) -> Vector3<f64> {
-        Vector3::new(
-            -self.drag[0] * (v[0] - v_wind[0]),
-            -self.drag[1] * (v[1] - v_wind[1]),
-            -self.drag[2] * (v[2] - v_wind[2]),
-        )
+        crate::dynamics::Drag {
+            coefficients: self.drag,
+            wind: *v_wind,
+        }
+        .force(v)
     }
 }
 
