@@ -25,6 +25,10 @@
 //! | `exp` | 0.643 ulp (0.748 for subnormal results) |
 //! | `tanh` | 0.747 ulp |
 //! | `asin` | 0.657 ulp |
+//!
+//! `sincos_shifted` (`sin` and `cos` of `x + d` from those of `x`, for an RK4 stage's angles
+//! and time) is within 2 ulps of the largest of the terms it adds and the result, for
+//! `|d| <= SHIFT_LIMIT` (its unit tests, 400,000 arguments against the kernel at the exact sum).
 
 mod asin;
 mod dd;
