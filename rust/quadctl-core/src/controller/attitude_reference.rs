@@ -169,7 +169,8 @@ impl CommandFilter {
 
     /// Whether the filter's state `y, y'` is finite.
     pub fn is_finite(&self) -> bool {
-        self.y.is_finite() && self.yd.is_finite()
+        // Branch-free: `x - x` is 0 exactly when `x` is finite (NaN otherwise).
+        (self.y - self.y) + (self.yd - self.yd) == 0.0
     }
 
     /// Output `[y, y', y'']` for input `c`, then advance by `h`. The first call after a reset

@@ -42,7 +42,7 @@ impl PositionLaw for Backstepping {
     }
 
     fn nonfinite_state(&self) -> Option<&'static str> {
-        (!all_finite(self.chi.iter())).then_some("position integral chi")
+        (!all_finite(self.chi.as_slice())).then_some("position integral chi")
     }
 
     fn desired_acceleration(

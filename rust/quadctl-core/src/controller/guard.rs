@@ -142,9 +142,39 @@ impl fmt::Display for Fault {
 #[cfg(feature = "std")]
 impl std::error::Error for Fault {}
 
-/// The first non-finite value among `t`, `state` and `reference`, as a fault.
+/// `0` if every value of `values` is finite, NaN otherwise, by one pass of arithmetic without
+/// branches: `x - x` is `+0` for a finite `x` and NaN for an infinite or NaN one, and a sum
+/// with a NaN term is NaN. Two accumulators, so that the pass runs in SSE2 pairs.
+#[inline(always)]
+fn nonfinite_sum(values: &[f64]) -> f64 {
+    let mut acc = [0.0; 2];
+    let mut pairs = values.chunks_exact(2);
+    for pair in &mut pairs {
+        acc[0] += pair[0] - pair[0];
+        acc[1] += pair[1] - pair[1];
+    }
+    for &v in pairs.remainder() {
+        acc[0] += v - v;
+    }
+    acc[0] + acc[1]
+}
+
+/// The first non-finite value among `t`, `state` and `reference`, as a fault. The common
+/// case (all finite) is one branch-free pass; only a refused input is searched for its index.
 #[inline]
 pub fn check_inputs(t: f64, state: &State, reference: &RefSample) -> Result<(), Fault> {
+    let r = reference.to_array();
+    let z = (t - t) + nonfinite_sum(state.as_slice()) + nonfinite_sum(&r);
+    if z == 0.0 {
+        return Ok(());
+    }
+    find_nonfinite_input(t, state, &r)
+}
+
+/// The search behind [`check_inputs`] once it knows that some input is not finite.
+#[cold]
+#[inline(never)]
+fn find_nonfinite_input(t: f64, state: &State, r: &[f64; 12]) -> Result<(), Fault> {
     if !t.is_finite() {
         return Err(Fault::NonFiniteInput {
             input: Input::Time,
@@ -159,7 +189,6 @@ pub fn check_inputs(t: f64, state: &State, reference: &RefSample) -> Result<(), 
             value,
         });
     }
-    let r = reference.to_array();
     if let Some((index, &value)) = r.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(Fault::NonFiniteInput {
             input: Input::Reference,
@@ -173,16 +202,19 @@ pub fn check_inputs(t: f64, state: &State, reference: &RefSample) -> Result<(), 
 /// The first non-finite output, as a fault.
 #[inline]
 pub fn check_output(u: &[f64; 4]) -> Result<(), Fault> {
+    if nonfinite_sum(u) == 0.0 {
+        return Ok(());
+    }
     match u.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         Some((index, &value)) => Err(Fault::NonFiniteOutput { index, value }),
         None => Ok(()),
     }
 }
 
-/// Whether every value of `values` is finite.
+/// Whether every value of `values` is finite (one branch-free pass, see `check_inputs`).
 #[inline]
-pub fn all_finite<'a>(values: impl IntoIterator<Item = &'a f64>) -> bool {
-    values.into_iter().all(|v| v.is_finite())
+pub fn all_finite(values: &[f64]) -> bool {
+    nonfinite_sum(values) == 0.0
 }
 
 /// The body of [`Controller::try_update`]: the checks of this module around `update`.
@@ -275,6 +307,57 @@ mod tests {
             assert!((80..=120).contains(&refused), "{refused} bad samples");
             assert_eq!(guarded.nonfinite_state(), None);
         }
+    }
+
+    #[test]
+    fn the_one_pass_check_is_the_value_by_value_one() {
+        let specials = [
+            0.0,
+            -0.0,
+            1.0,
+            -3.5e300,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+        ];
+        let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -f64::NAN];
+        let mut seed = 5u64;
+        for n in 0..=25 {
+            for trial in 0..200 {
+                let mut v = [0.0; 25];
+                for x in v.iter_mut().take(n) {
+                    *x = specials[(crate::math::test_support::lcg(&mut seed) * 7.0) as usize];
+                }
+                if trial % 2 == 1 && n > 0 {
+                    let at = (crate::math::test_support::lcg(&mut seed) * n as f64) as usize;
+                    v[at] = bad[trial / 2 % 4];
+                }
+                let slow = v[..n].iter().all(|x| x.is_finite());
+                assert_eq!(all_finite(&v[..n]), slow, "{:?}", &v[..n]);
+            }
+        }
+        // Every position of every input, each kind of bad value.
+        let (t, s, r) = inputs(5);
+        assert!(check_inputs(t, &s, &r).is_ok());
+        for b in bad {
+            for i in 0..12 {
+                let mut s2 = s;
+                s2[i] = b;
+                let fault = check_inputs(t, &s2, &r).unwrap_err();
+                assert_eq!(fault.code(), 0x200 + i as u16);
+                let mut a = r.to_array();
+                a[i] = b;
+                let fault = check_inputs(t, &s, &RefSample::from_array(&a)).unwrap_err();
+                assert_eq!(fault.code(), 0x300 + i as u16);
+            }
+            assert_eq!(check_inputs(b, &s, &r).unwrap_err().code(), 0x100);
+            for i in 0..4 {
+                let mut u = [1.0, -2.0, 0.0, 3.0];
+                u[i] = b;
+                assert_eq!(check_output(&u).unwrap_err().code(), 0x400 + i as u16);
+            }
+        }
+        assert!(check_output(&[f64::MAX, -f64::MAX, 0.0, -0.0]).is_ok());
     }
 
     #[test]

@@ -122,15 +122,18 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
     }
 
     fn update(&mut self, _t: f64, s: &State, r: &RefSample) -> [f64; 4] {
-        let mut diag = Diagnostics::default();
         let hold = self.saturation;
+        // The diagnostics are written in place, every field every update (a law without a
+        // network leaves f_hat and w_norm at zero).
+        self.diag.f_hat = Vector3::zeros();
+        self.diag.w_norm = 0.0;
         let a = self.position.desired_acceleration(
             s,
             r,
             &self.params,
             self.h,
             hold.position,
-            &mut diag,
+            &mut self.diag,
         );
         // The measured attitude's sines and cosines, once, for eq. (25) and for M and C.
         let trig = EulerTrig::new(&attitude(s));
@@ -163,23 +166,23 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
         let mut u = [cmd.thrust, tau[0], tau[1], tau[2]];
         let mut flags = cmd.flags;
         let mut axes = [false; 3];
+        self.diag.rotor_commands = None;
         if let Some(act) = &self.rotors {
             let out = allocate(act, &self.params, &u, &trig);
             u = out.control;
             flags |= out.flags;
             axes = out.saturated_axes;
-            diag.rotor_commands = Some(out.rotor_commands);
+            self.diag.rotor_commands = Some(out.rotor_commands);
         }
         self.saturation = Saturation {
             position: flags & (FLAG_TILT_LIMIT | FLAG_THRUST_LIMIT) != 0,
             axes,
         };
-        diag.eta_r = att.eta;
-        diag.eta_r_d = att.eta_d;
-        diag.eta_r_dd = att.eta_dd;
-        diag.attitude_command = [cmd.phi, cmd.theta];
-        diag.flags = flags;
-        self.diag = diag;
+        self.diag.eta_r = att.eta;
+        self.diag.eta_r_d = att.eta_d;
+        self.diag.eta_r_dd = att.eta_dd;
+        self.diag.attitude_command = [cmd.phi, cmd.theta];
+        self.diag.flags = flags;
         u
     }
 

@@ -47,7 +47,7 @@ impl AttitudeLaw for HinfAttitude {
     }
 
     fn nonfinite_state(&self) -> Option<&'static str> {
-        (!all_finite(self.integral.iter())).then_some("attitude integral")
+        (!all_finite(self.integral.as_slice())).then_some("attitude integral")
     }
 
     fn torque(

@@ -15,6 +15,10 @@ pub const NODES: usize = 7;
 /// Network inputs: `[xi_err, xi_err_d, xi_r, xi_r_d, xi_r_dd]`.
 pub const INPUTS: usize = 15;
 
+/// Lanes of the network's per-node arithmetic: the `NODES` nodes padded to an even count, so
+/// that the exponentials of eq. (18) run as SSE2 pairs (the last lane is computed and unused).
+const LANES: usize = NODES + 1;
+
 /// The Gaussian RBF network `f_hat = W^T P(X)` (eqs. 17, 18) with the adaptive law (21).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RbfNetwork {
@@ -23,6 +27,10 @@ pub struct RbfNetwork {
     adapt: f64,
     /// How many of the `INPUTS` slots of `X` are used (15: the paper's; 12: origin-free).
     inputs: usize,
+    /// `2 c_j` and `n c_j^2` of the expanded distance of eq. (18) (`n = inputs`), per lane
+    /// (0 in the padding lane); computed once, in the order the distance would compute them.
+    two_c: [f64; LANES],
+    n_c2: [f64; LANES],
     /// sigma-modification `sigma` and e-modification `kappa` of the adaptive law (0: eq. 21).
     leak_sigma: f64,
     leak_emod: f64,
@@ -39,36 +47,62 @@ impl RbfNetwork {
             inv_sigma2: 1.0 / (sigma * sigma),
             adapt,
             inputs: INPUTS,
+            two_c: [0.0; LANES],
+            n_c2: [0.0; LANES],
             leak_sigma: 0.0,
             leak_emod: 0.0,
             w_max: 0.0,
             weights: SMatrix::zeros(),
         }
+        .with_distance_constants()
+    }
+
+    /// Fill `two_c` and `n_c2` for the current `centers` and `inputs`.
+    fn with_distance_constants(mut self) -> Self {
+        let n = self.inputs as f64;
+        for (j, &c) in self.centers.iter().enumerate() {
+            self.two_c[j] = 2.0 * c;
+            self.n_c2[j] = n * c * c;
+        }
+        self
     }
 
     /// Eq. (18): `p_j = exp(-||X - c_j||^2 / sigma^2)`, with node `j`'s center `c_j` repeated
     /// over every input. Since the center is the same scalar for all `n = 15` inputs,
     /// `||X - c_j||^2 = sum X_i^2 - 2 c_j sum X_i + n c_j^2`: two sums over `X` serve every node.
     pub fn basis(&self, x: &SVector<f64, INPUTS>) -> SVector<f64, NODES> {
-        let used = &x.as_slice()[..self.inputs];
-        // Four interleaved partial sums: a dependency chain of 6 additions instead of 14.
-        let mut part = [[0.0; 4]; 2];
-        for (i, xi) in used.iter().enumerate() {
-            part[0][i % 4] += xi;
-            part[1][i % 4] += xi * xi;
-        }
-        let [sum, sum_sq] = part.map(|p| (p[0] + p[1]) + (p[2] + p[3]));
-        let n = self.inputs as f64;
-        // All nodes' exponentials at once: the lanes of one vectorised exp, padded to an even
-        // count (the last lane is unused).
-        let mut exponents = [0.0; NODES + 1];
-        for (e, c) in exponents.iter_mut().zip(self.centers) {
-            // A rounding error may make the distance a hair negative when X = c_j; harmless.
-            let d2 = sum_sq - 2.0 * c * sum + n * c * c;
-            *e = -d2 * self.inv_sigma2;
-        }
-        let p = exp_lanes(exponents);
+        let mut padded = [0.0; 16];
+        padded[..self.inputs].copy_from_slice(&x.as_slice()[..self.inputs]);
+        let p = self.basis_lanes(&padded);
         SVector::from_fn(|j, _| p[j])
+    }
+
+    /// [`basis`](Self::basis) of the used inputs `x[..inputs]` (the rest zero), in the lanes
+    /// of [`step`](Self::step): the hot path, without building a vector. Bit-identical to
+    /// `basis`. (Not inlined: inside the caller, the exponentials' constants spill.)
+    #[inline(never)]
+    fn basis_lanes(&self, x: &[f64; 16]) -> [f64; LANES] {
+        // Four interleaved partial sums (input i in lane i % 4): a dependency chain of 6
+        // additions instead of 14, in SSE2 pairs. The zero padding adds nothing (at most it
+        // turns a -0 partial sum into +0, which no distance below can tell apart).
+        let mut sum = [0.0; 4];
+        let mut sum_sq = [0.0; 4];
+        for chunk in x.chunks_exact(4) {
+            for i in 0..4 {
+                sum[i] += chunk[i];
+                sum_sq[i] += chunk[i] * chunk[i];
+            }
+        }
+        let sum = (sum[0] + sum[1]) + (sum[2] + sum[3]);
+        let sum_sq = (sum_sq[0] + sum_sq[1]) + (sum_sq[2] + sum_sq[3]);
+        // All nodes' exponentials at once: the lanes of one vectorised exp.
+        let mut exponents = [0.0; LANES];
+        for j in 0..LANES {
+            // A rounding error may make the distance a hair negative when X = c_j; harmless.
+            let d2 = sum_sq - self.two_c[j] * sum + self.n_c2[j];
+            exponents[j] = -d2 * self.inv_sigma2;
+        }
+        exp_lanes(exponents)
     }
 
     /// Eq. (17): `f_hat = W^T p`.
@@ -89,7 +123,12 @@ impl RbfNetwork {
     /// Read only the first 12 inputs: the origin-free `[xi_err, xi_err_d, xi_r_d, xi_r_dd]`.
     pub fn origin_free(mut self) -> Self {
         self.inputs = 12;
-        self
+        self.with_distance_constants()
+    }
+
+    /// Whether the adaptive law has a leakage term (sigma- or e-modification).
+    fn leaks(&self) -> bool {
+        self.leak_sigma != 0.0 || self.leak_emod != 0.0
     }
 
     /// Eq. (21) by explicit Euler over `h`: `W <- W + h A p gamma^T`.
@@ -104,6 +143,56 @@ impl RbfNetwork {
     pub fn step(
         &mut self,
         p: &SVector<f64, NODES>,
+        gamma: &Vector3<f64>,
+        h: f64,
+    ) -> (Vector3<f64>, f64) {
+        let mut lanes = [0.0; LANES];
+        lanes[..NODES].copy_from_slice(p.as_slice());
+        self.step_lanes(&lanes, gamma, h)
+    }
+
+    /// [`step`](Self::step) of the basis in lanes: eq. (21) as written (no leakage) runs the
+    /// three columns side by side, each column's sums in the order of `step`, so the bits are
+    /// those of the column-by-column loop; with leakage or projection, the general loop.
+    #[inline]
+    fn step_lanes(
+        &mut self,
+        p: &[f64; LANES],
+        gamma: &Vector3<f64>,
+        h: f64,
+    ) -> (Vector3<f64>, f64) {
+        if self.leaks() {
+            return self.step_bounded(p, gamma, h);
+        }
+        let rate = h * self.adapt;
+        // Columns 0 and 1 side by side in a pair of lanes, column 2 on its own.
+        let w = self.weights.as_mut_slice();
+        let g01 = [gamma[0], gamma[1]];
+        let mut f01 = [0.0; 2];
+        let mut n01 = [0.0; 2];
+        let (mut f2, mut n2) = (0.0, 0.0);
+        for j in 0..NODES {
+            let pj = p[j];
+            let mut w01 = [w[j], w[NODES + j]];
+            for k in 0..2 {
+                f01[k] += w01[k] * pj;
+                w01[k] += pj * g01[k] * rate;
+                n01[k] += w01[k] * w01[k];
+            }
+            [w[j], w[NODES + j]] = w01;
+            let w2 = &mut w[2 * NODES + j];
+            f2 += *w2 * pj;
+            *w2 += pj * gamma[2] * rate;
+            n2 += *w2 * *w2;
+        }
+        let norm2 = n01[0] + n01[1] + n2;
+        (Vector3::new(f01[0], f01[1], f2), self.project(sqrt(norm2)))
+    }
+
+    /// `step` with the bounded adaptive law (`W += h A (p gamma^T - leak W)`).
+    fn step_bounded(
+        &mut self,
+        p: &[f64; LANES],
         gamma: &Vector3<f64>,
         h: f64,
     ) -> (Vector3<f64>, f64) {
@@ -124,12 +213,19 @@ impl RbfNetwork {
             }
             norm2 += column_norm2;
         }
-        let mut norm = sqrt(norm2);
+        (f_hat, self.project(sqrt(norm2)))
+    }
+
+    /// The projection onto `||W||_F <= w_max` (none when `w_max` is 0), given the norm:
+    /// returns the norm after it.
+    #[inline]
+    fn project(&mut self, norm: f64) -> f64 {
         if self.w_max > 0.0 && norm > self.w_max {
             self.weights *= self.w_max / norm;
-            norm = self.w_max;
+            self.w_max
+        } else {
+            norm
         }
-        (f_hat, norm)
     }
 
     /// `f_hat = W^T p` and `||W||_F` without adapting (the anti-windup hold).
@@ -176,7 +272,7 @@ impl PositionLaw for RbfnnPosition {
     }
 
     fn nonfinite_state(&self) -> Option<&'static str> {
-        (!all_finite(self.net.weights.iter())).then_some("network weights")
+        (!all_finite(self.net.weights.as_slice())).then_some("network weights")
     }
 
     fn desired_acceleration(
@@ -197,7 +293,8 @@ impl PositionLaw for RbfnnPosition {
         }
         a[2] += p.g;
         if self.use_nn {
-            let mut x = SVector::<f64, INPUTS>::zeros();
+            // X of eq. (18) (the origin-free inputs drop xi_r), zero-padded to four lanes.
+            let mut x = [0.0; 16];
             for i in 0..3 {
                 x[i] = e[i];
                 x[3 + i] = ed[i];
@@ -210,11 +307,11 @@ impl PositionLaw for RbfnnPosition {
                     x[9 + i] = r.acc[i];
                 }
             }
-            let basis = self.net.basis(&x);
+            let basis = self.net.basis_lanes(&x);
             let (f_hat, w_norm) = if hold {
-                self.net.hold(&basis)
+                self.net.hold(&SVector::from_fn(|j, _| basis[j]))
             } else {
-                self.net.step(&basis, &gamma, h)
+                self.net.step_lanes(&basis, &gamma, h)
             };
             a += f_hat;
             diag.f_hat = f_hat;
@@ -262,6 +359,67 @@ mod tests {
                 let expected = crate::math::exp(-d2 / 25.0);
                 assert!((p[j] - expected).abs() <= 1e-14 * expected, "node {j}");
             }
+        }
+    }
+
+    /// Eq. (18) as first written here: the expanded distance with the partial sums in a loop.
+    fn basis_as_written(net: &RbfNetwork, x: &SVector<f64, INPUTS>) -> [f64; NODES] {
+        let used = &x.as_slice()[..net.inputs];
+        let mut part = [[0.0; 4]; 2];
+        for (i, xi) in used.iter().enumerate() {
+            part[0][i % 4] += xi;
+            part[1][i % 4] += xi * xi;
+        }
+        let [sum, sum_sq] = part.map(|p| (p[0] + p[1]) + (p[2] + p[3]));
+        let n = net.inputs as f64;
+        net.centers
+            .map(|c| crate::math::exp(-(sum_sq - 2.0 * c * sum + n * c * c) * net.inv_sigma2))
+    }
+
+    fn random_inputs(seed: &mut u64, scale: f64) -> SVector<f64, INPUTS> {
+        SVector::from_fn(|_, _| scale * (2.0 * crate::math::test_support::lcg(seed) - 1.0))
+    }
+
+    #[test]
+    fn basis_in_lanes_is_bit_identical_to_the_loop() {
+        let centers = [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5];
+        let paper = RbfNetwork::new(centers, 5.0, 100.0);
+        let uneven = RbfNetwork::new([-2.0, -0.3, 0.1, 0.7, 1.1, 2.5, 4.0], 1.7, 1.0);
+        let mut seed = 3u64;
+        for net in [paper, paper.origin_free(), uneven, uneven.origin_free()] {
+            for k in 0..2000 {
+                let mut x = random_inputs(&mut seed, [0.01, 1.0, 6.0, 40.0][k % 4]);
+                if k % 7 == 0 {
+                    x[k % INPUTS] = -0.0;
+                }
+                let lanes = net.basis(&x);
+                let loop_ = basis_as_written(&net, &x);
+                for j in 0..NODES {
+                    assert_eq!(lanes[j].to_bits(), loop_[j].to_bits(), "node {j} of {x:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn columns_in_lanes_are_the_column_by_column_loop() {
+        // Eq. (21) with the three columns side by side against the general loop (which, with
+        // no leakage, runs eq. 21 column by column).
+        let centers = [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5];
+        let mut lanes = RbfNetwork::new(centers, 5.0, 100.0);
+        let mut plain = lanes;
+        let mut seed = 9u64;
+        for k in 0..500 {
+            let x = random_inputs(&mut seed, 3.0);
+            let mut p = [0.0; LANES];
+            p[..NODES].copy_from_slice(lanes.basis(&x).as_slice());
+            let gamma = Vector3::from_fn(|_, _| {
+                (2.0 * crate::math::test_support::lcg(&mut seed) - 1.0) * (k % 5) as f64
+            });
+            let a = lanes.step_lanes(&p, &gamma, 1e-3);
+            let b = plain.step_bounded(&p, &gamma, 1e-3);
+            assert_eq!(a, b, "period {k}");
+            assert_eq!(lanes.weights, plain.weights);
         }
     }
 
