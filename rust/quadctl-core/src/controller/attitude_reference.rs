@@ -169,8 +169,7 @@ impl CommandFilter {
 
     /// Whether the filter's state `y, y'` is finite.
     pub fn is_finite(&self) -> bool {
-        // Branch-free: `x - x` is 0 exactly when `x` is finite (NaN otherwise).
-        (self.y - self.y) + (self.yd - self.yd) == 0.0
+        super::guard::all_finite(&[self.y, self.yd])
     }
 
     /// Output `[y, y', y'']` for input `c`, then advance by `h`. The first call after a reset

@@ -143,18 +143,18 @@ impl fmt::Display for Fault {
 impl std::error::Error for Fault {}
 
 /// `0` if every value of `values` is finite, NaN otherwise, by one pass of arithmetic without
-/// branches: `x - x` is `+0` for a finite `x` and NaN for an infinite or NaN one, and a sum
+/// branches: `0 x` is `+-0` for a finite `x` and NaN for an infinite or NaN one, and a sum
 /// with a NaN term is NaN. Two accumulators, so that the pass runs in SSE2 pairs.
 #[inline(always)]
 fn nonfinite_sum(values: &[f64]) -> f64 {
     let mut acc = [0.0; 2];
     let mut pairs = values.chunks_exact(2);
     for pair in &mut pairs {
-        acc[0] += pair[0] - pair[0];
-        acc[1] += pair[1] - pair[1];
+        acc[0] += 0.0 * pair[0];
+        acc[1] += 0.0 * pair[1];
     }
     for &v in pairs.remainder() {
-        acc[0] += v - v;
+        acc[0] += 0.0 * v;
     }
     acc[0] + acc[1]
 }
@@ -164,7 +164,7 @@ fn nonfinite_sum(values: &[f64]) -> f64 {
 #[inline]
 pub fn check_inputs(t: f64, state: &State, reference: &RefSample) -> Result<(), Fault> {
     let r = reference.to_array();
-    let z = (t - t) + nonfinite_sum(state.as_slice()) + nonfinite_sum(&r);
+    let z = 0.0 * t + nonfinite_sum(state.as_slice()) + nonfinite_sum(&r);
     if z == 0.0 {
         return Ok(());
     }

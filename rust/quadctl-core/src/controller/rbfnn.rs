@@ -97,10 +97,10 @@ impl RbfNetwork {
         let sum_sq = (sum_sq[0] + sum_sq[1]) + (sum_sq[2] + sum_sq[3]);
         // All nodes' exponentials at once: the lanes of one vectorised exp.
         let mut exponents = [0.0; LANES];
-        for j in 0..LANES {
+        for ((e, two_c), n_c2) in exponents.iter_mut().zip(self.two_c).zip(self.n_c2) {
             // A rounding error may make the distance a hair negative when X = c_j; harmless.
-            let d2 = sum_sq - self.two_c[j] * sum + self.n_c2[j];
-            exponents[j] = -d2 * self.inv_sigma2;
+            let d2 = sum_sq - two_c * sum + n_c2;
+            *e = -d2 * self.inv_sigma2;
         }
         exp_lanes(exponents)
     }
