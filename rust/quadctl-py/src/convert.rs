@@ -3,8 +3,11 @@
 //! `ParameterError` naming it.
 
 use nalgebra::Vector3;
-use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{
+    npyffi, Element, PyArray1, PyArrayDescrMethods, PyArrayMethods, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use pyo3::types::PyDict;
 use quadctl_core::controller::NetworkInputs;
 use quadctl_core::disturbance::{Disturbances, NoiseConfig};
@@ -38,12 +41,99 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
         .unwrap_or_else(|_| "?".into())
 }
 
+/// numpy's array type and its built-in float64 descriptor, as addresses: what
+/// [`float64_vector`] compares an object against. (The reference to the descriptor is kept for
+/// the life of the process, so the address stays valid.)
+static FLOAT64_ARRAY: PyOnceLock<(usize, usize)> = PyOnceLock::new();
+
+/// The values of `obj` if it is exactly a `numpy.ndarray` (not a subclass) of shape `(N,)`
+/// whose dtype is numpy's own native float64, read with its stride; `None` for anything else.
+/// The per-update fast path of [`fixed`]: two pointer comparisons and `N` loads, where the
+/// general cast asks numpy for the dtype and compares descriptors through its API.
+fn float64_vector<const N: usize>(obj: &Bound<'_, PyAny>) -> Option<[f64; N]> {
+    let (array_type, float64) = float64_array_type(obj.py());
+    let ptr = obj.as_ptr();
+    // SAFETY: `ptr` is a live object (borrowed with the GIL held). Its fields are read as a
+    // `PyArrayObject` only once its type is exactly numpy's array type; the N loads stay
+    // inside its one dimension of N elements (with its stride, unaligned-safe), and the
+    // values are copied out before any Python code can run.
+    unsafe {
+        if pyo3::ffi::Py_TYPE(ptr) as usize != array_type {
+            return None;
+        }
+        let a = &(*(ptr as *const npyffi::PyArrayObject)).fields;
+        if a.nd != 1 || a.descr as usize != float64 || *a.dimensions != N as npyffi::npy_intp {
+            return None;
+        }
+        let stride = *a.strides;
+        let mut out = [0.0; N];
+        for (i, v) in out.iter_mut().enumerate() {
+            *v = (a.data.offset(i as isize * stride) as *const f64).read_unaligned();
+        }
+        Some(out)
+    }
+}
+
+/// The addresses of [`FLOAT64_ARRAY`], looked up on first use.
+#[inline]
+fn float64_array_type(py: Python<'_>) -> (usize, usize) {
+    *FLOAT64_ARRAY.get_or_init(py, || {
+        // SAFETY: numpy's type object and a new reference to its float64 descriptor; the
+        // reference is deliberately never released.
+        unsafe {
+            (
+                npyffi::get_type_object(py, npyffi::NpyTypes::PyArray_Type) as usize,
+                f64::get_dtype(py).into_dtype_ptr() as usize,
+            )
+        }
+    })
+}
+
+/// A new 1-D float64 numpy array holding `values`: what `PyArray1::from_slice` builds, with
+/// numpy's array type and float64 descriptor taken from [`FLOAT64_ARRAY`] instead of being
+/// looked up through numpy's API on every call (the per-update output of
+/// `Controller.update`).
+pub fn float64_array<'py, const N: usize>(
+    py: Python<'py>,
+    values: &[f64; N],
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (array_type, float64) = float64_array_type(py);
+    let mut dims = [N as npyffi::npy_intp];
+    // SAFETY: PyArray_NewFromDescr steals a reference to the descriptor, hence the incref;
+    // with no data pointer it allocates a C-contiguous array of N doubles, which is filled
+    // before anything else sees it.
+    unsafe {
+        pyo3::ffi::Py_INCREF(float64 as *mut pyo3::ffi::PyObject);
+        let ptr = npyffi::PY_ARRAY_API.PyArray_NewFromDescr(
+            py,
+            array_type as *mut pyo3::ffi::PyTypeObject,
+            float64 as *mut npyffi::PyArray_Descr,
+            1,
+            dims.as_mut_ptr(),
+            core::ptr::null_mut(),
+            core::ptr::null_mut(),
+            0,
+            core::ptr::null_mut(),
+        );
+        if ptr.is_null() {
+            return Err(PyErr::fetch(py));
+        }
+        let array = Bound::from_owned_ptr(py, ptr).cast_into_unchecked::<PyArray1<f64>>();
+        core::ptr::copy_nonoverlapping(values.as_ptr(), array.data(), N);
+        Ok(array)
+    }
+}
+
 /// A fixed-length vector from any sequence of numbers, or a `ParameterError` naming `field`.
 ///
-/// A 1-D float64 numpy array, the common case, is read element by element into the result:
-/// no numpy borrow bookkeeping, no heap copy, any strides. Anything else (a list, a tuple,
-/// another dtype) goes through Python's sequence protocol.
+/// A 1-D native float64 numpy array, the common case, is read straight from its memory
+/// ([`float64_vector`]); another 1-D float64 array (a subclass, an equivalent dtype) element
+/// by element: no numpy borrow bookkeeping, no heap copy, any strides. Anything else (a list, a
+/// tuple, another dtype) goes through Python's sequence protocol.
 pub fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; N]> {
+    if let Some(values) = float64_vector::<N>(obj) {
+        return Ok(values);
+    }
     if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
         let n = arr.len();
         let mut out = [0.0; N];

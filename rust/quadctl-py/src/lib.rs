@@ -312,7 +312,7 @@ impl PyController {
             .map_err(|fault| {
                 parameter_error(format!("Controller.update: {}", fault_message(&fault)))
             })?;
-        Ok(PyArray1::from_slice(py, &u))
+        convert::float64_array(py, &u)
     }
 
     fn reset(&mut self) {

@@ -76,10 +76,10 @@ impl AttitudeLaw for IntSmcAttitude {
         let s_w_d = r.eta_d - eta_d + e * self.k_w;
         let mut v = r.eta_d + e * self.k_w;
         let mut v_d = r.eta_dd + (r.eta_d - eta_d) * self.k_w;
-        let sig = self.sig_w.values(&s_w);
         for i in 0..3 {
-            v[i] += self.rho_w * sig[i];
-            v_d[i] += self.rho_w * self.sig_w.slope_at_value(sig[i]) * s_w_d[i];
+            let (sig, slope) = self.sig_w.value_and_slope(s_w[i]);
+            v[i] += self.rho_w * sig;
+            v_d[i] += self.rho_w * slope * s_w_d[i];
         }
         // Anti-windup: a saturated axis's integrals of (27) and (29) hold.
         for i in 0..3 {
@@ -92,9 +92,10 @@ impl AttitudeLaw for IntSmcAttitude {
         let s_n = ev + self.int_n * self.k_n;
         let m = trig.mass_matrix(p);
         let mut tau = m * (v_d + ev * self.k_n) + trig.coriolis_vector(&eta_d, p);
-        let sig = self.sig_n.values(&s_n);
+        // One scalar tanh per axis, not tanh_lanes: the lanes cost the same on the flight's
+        // small arguments and twice as much once an integral saturates a sigmoid.
         for i in 0..3 {
-            tau[i] += self.rho_n * sig[i];
+            tau[i] += self.rho_n * self.sig_n.value(s_n[i]);
         }
         for i in 0..3 {
             if !hold[i] {

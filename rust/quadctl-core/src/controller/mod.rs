@@ -326,21 +326,6 @@ impl Sigmoid {
         let s = self.value(x);
         (s, (1.0 - s * s) * self.half_inv_width)
     }
-
-    /// [`value`](Self::value) of the three axes at once (the lanes of one vectorised `tanh`,
-    /// padded to four): bit-identical to `value` axis by axis.
-    #[inline]
-    pub fn values(&self, x: &Vector3<f64>) -> [f64; 3] {
-        let w = self.half_inv_width;
-        let t = crate::math::tanh_lanes([x[0] * w, x[1] * w, x[2] * w]);
-        [t[0], t[1], t[2]]
-    }
-
-    /// The slope `(1 - s^2) / 2a` of the sigmoid at a point where its value is `s`.
-    #[inline]
-    pub fn slope_at_value(&self, s: f64) -> f64 {
-        (1.0 - s * s) * self.half_inv_width
-    }
 }
 
 #[cfg(test)]
@@ -355,27 +340,6 @@ mod tests {
             let h = 1e-6;
             let fd = (sigmoid(x + h, a) - sigmoid(x - h, a)) / (2.0 * h);
             assert!((sigmoid_slope(x, a) - fd).abs() < 1e-9);
-        }
-    }
-
-    #[test]
-    fn sigmoid_lanes_are_the_scalar_sigmoid() {
-        let mut seed = 21u64;
-        for a in [10.0, 500.0, 0.3] {
-            let sig = Sigmoid::new(a);
-            for k in 0..3000 {
-                // Arguments around the polynomial's boundary |x / 2a| = 1/2 and far beyond.
-                let scale = [0.1, 1.0, 2.0, 50.0][k % 4] * a;
-                let x = Vector3::from_fn(|_, _| {
-                    scale * (2.0 * crate::math::test_support::lcg(&mut seed) - 1.0)
-                });
-                let lanes = sig.values(&x);
-                for i in 0..3 {
-                    let (v, slope) = sig.value_and_slope(x[i]);
-                    assert_eq!(lanes[i].to_bits(), v.to_bits(), "{x:?}");
-                    assert_eq!(sig.slope_at_value(lanes[i]).to_bits(), slope.to_bits());
-                }
-            }
         }
     }
 
