@@ -42,6 +42,47 @@ def test_accepts_lists_and_reports_its_settings():
     assert "pd-intsmc" in repr(c)
 
 
+class _Tagged(np.ndarray):
+    """An ndarray subclass: not the exact type the update's fast input path reads."""
+
+
+def test_every_kind_of_input_array_gives_the_same_bits():
+    """Exact contiguous float64, strided views, a subclass, a byte-swapped dtype and lists all
+    give bit-identical outputs and output arrays of their own; a wrong length is refused."""
+    flight = quadctl.simulate(SHORT)
+    rows = list(zip(flight.t[:200], flight.state[:200], flight.setpoints[:200], strict=True))
+
+    def variants(v):
+        wide = np.zeros((2, 12))
+        wide[0] = v
+        strided = np.zeros(24)
+        strided[::2] = v
+        return [
+            np.ascontiguousarray(v),
+            wide[0],
+            strided[::2],
+            np.asarray(v).view(_Tagged),
+            np.asarray(v, dtype=">f8"),
+            list(v),
+        ]
+
+    outputs = []
+    for i in range(6):
+        c = quadctl.Controller("rbfnn-intsmc", params=SHORT.params, gains=SHORT.gains, rate_hz=SHORT.rate_hz)
+        outputs.append([c.update(t, variants(s)[i], variants(sp)[i]) for t, s, sp in rows])
+    for out in outputs[1:]:
+        np.testing.assert_array_equal(np.array(out), np.array(outputs[0]))
+    np.testing.assert_array_equal(np.array(outputs[0]), flight.control[:200])
+    first = outputs[0]
+    assert all(u.dtype == np.float64 and u.shape == (4,) and u.flags.c_contiguous for u in first)
+    assert first[0] is not first[1] and not np.shares_memory(first[0], first[1])
+    c = quadctl.Controller("rbfnn-intsmc")
+    with pytest.raises(quadctl.ParameterError, match="state must have 12 values, got 11"):
+        c.update(0.0, np.zeros(11), rows[0][2])
+    with pytest.raises(quadctl.ParameterError, match="setpoint must have 12 values, got 13"):
+        c.update(0.0, rows[0][1], np.zeros(13))
+
+
 def test_sample_reference_matches_the_reference_implementation():
     from quadctl.reference import sample_trajectory
 
