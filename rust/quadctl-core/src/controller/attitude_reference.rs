@@ -143,8 +143,9 @@ fn clamp_unit(x: f64) -> (f64, bool) {
 /// command of eq. (25), which has no closed-form derivatives, into `eta_r, eta_r_d, eta_r_dd`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CommandFilter {
-    wn: f64,
-    zeta: f64,
+    /// `wn^2` and `2 zeta wn`, computed once in the order the update would compute them.
+    wn2: f64,
+    damping: f64,
     y: f64,
     yd: f64,
     initialized: bool,
@@ -153,8 +154,8 @@ pub struct CommandFilter {
 impl CommandFilter {
     pub fn new(wn: f64, zeta: f64) -> Self {
         Self {
-            wn,
-            zeta,
+            wn2: wn * wn,
+            damping: 2.0 * zeta * wn,
             y: 0.0,
             yd: 0.0,
             initialized: false,
@@ -180,7 +181,7 @@ impl CommandFilter {
             self.yd = 0.0;
             self.initialized = true;
         }
-        let ydd = self.wn * self.wn * (c - self.y) - 2.0 * self.zeta * self.wn * self.yd;
+        let ydd = self.wn2 * (c - self.y) - self.damping * self.yd;
         let out = [self.y, self.yd, ydd];
         self.yd += h * ydd;
         self.y += h * self.yd;
