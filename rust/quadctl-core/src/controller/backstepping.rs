@@ -37,8 +37,18 @@ impl Backstepping {
 }
 
 impl PositionLaw for Backstepping {
+    type States = Vector3<f64>;
+
     fn reset(&mut self) {
         self.chi = Vector3::zeros();
+    }
+
+    fn states(&self) -> Self::States {
+        self.chi
+    }
+
+    fn restore(&mut self, states: Self::States) {
+        self.chi = states;
     }
 
     fn nonfinite_state(&self) -> Option<&'static str> {

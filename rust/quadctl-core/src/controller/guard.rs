@@ -217,6 +217,18 @@ pub fn all_finite(values: &[f64]) -> bool {
     nonfinite_sum(values) == 0.0
 }
 
+/// Why an update that returned `u` and left `controller` as it is must be undone, if it must:
+/// a non-finite output, else a non-finite internal state.
+#[inline]
+pub fn refusal<C: Controller + ?Sized>(u: &[f64; 4], controller: &C) -> Option<Fault> {
+    match check_output(u) {
+        Err(fault) => Some(fault),
+        Ok(()) => controller
+            .nonfinite_state()
+            .map(|state| Fault::NonFiniteState { state }),
+    }
+}
+
 /// The body of [`Controller::try_update`]: the checks of this module around `update`.
 pub fn checked_update<C: Controller + Clone>(
     controller: &mut C,
@@ -227,13 +239,7 @@ pub fn checked_update<C: Controller + Clone>(
     check_inputs(t, state, reference)?;
     let before = controller.clone();
     let u = controller.update(t, state, reference);
-    let fault = match check_output(&u) {
-        Err(fault) => Some(fault),
-        Ok(()) => controller
-            .nonfinite_state()
-            .map(|state| Fault::NonFiniteState { state }),
-    };
-    match fault {
+    match refusal(&u, controller) {
         Some(fault) => {
             *controller = before;
             Err(fault)
@@ -391,10 +397,13 @@ mod tests {
                 c.try_update(t, &s, &r).unwrap();
             }
             let mut twin = c.clone();
+            let before = format!("{c:?}");
             let (t, mut s, r) = inputs(100);
             s[3] = 1e308;
             s[9] = -1e308;
             let fault = c.try_update(t, &s, &r).unwrap_err();
+            // Every field, constants and saved states alike, as before the call.
+            assert_eq!(format!("{c:?}"), before, "{kind:?}");
             assert!(
                 matches!(
                     fault,

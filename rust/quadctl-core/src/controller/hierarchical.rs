@@ -5,6 +5,7 @@ use nalgebra::Vector3;
 
 use super::allocation::allocate;
 use super::attitude_reference::{thrust_and_attitude, thrust_vector, AttitudeRef, CommandFilter};
+use super::guard::{self, Fault};
 use super::{Controller, Diagnostics, Gains, FLAG_THRUST_LIMIT, FLAG_TILT_LIMIT};
 use crate::dynamics::{attitude, EulerTrig, State};
 use crate::params::QuadParams;
@@ -24,7 +25,14 @@ pub struct Saturation {
 
 /// A translational law: the desired acceleration `a` (with `g e3`) the thrust must produce.
 pub trait PositionLaw {
+    /// The internal states the law advances each period (integrals, weights): what a checked
+    /// update saves before the update and puts back if it refuses it.
+    type States: Copy;
     fn reset(&mut self);
+    /// A copy of the [`States`](Self::States).
+    fn states(&self) -> Self::States;
+    /// Put back states taken by [`states`](Self::states).
+    fn restore(&mut self, states: Self::States);
     /// The first of the law's internal states that is not finite, by name (see
     /// [`Controller::nonfinite_state`]); `None` for a law without states.
     fn nonfinite_state(&self) -> Option<&'static str> {
@@ -45,7 +53,14 @@ pub trait PositionLaw {
 
 /// A rotational law: the generalized torques `tau` that track the attitude references.
 pub trait AttitudeLaw {
+    /// The internal states the law advances each period (the integrals): what a checked
+    /// update saves before the update and puts back if it refuses it.
+    type States: Copy;
     fn reset(&mut self);
+    /// A copy of the [`States`](Self::States).
+    fn states(&self) -> Self::States;
+    /// Put back states taken by [`states`](Self::states).
+    fn restore(&mut self, states: Self::States);
     /// The first of the law's internal states that is not finite, by name (see
     /// [`Controller::nonfinite_state`]); `None` for a law without states.
     fn nonfinite_state(&self) -> Option<&'static str> {
@@ -192,6 +207,39 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
 
     fn period(&self) -> f64 {
         self.h
+    }
+
+    /// [`guard::checked_update`] with a smaller undo: instead of a copy of the whole
+    /// controller (parameters, gains and the network's constants included), only what an
+    /// update changes is saved: the laws' [`States`](PositionLaw::States), the command
+    /// filters, the saturation of the last period and the diagnostics.
+    fn try_update(
+        &mut self,
+        t: f64,
+        state: &State,
+        reference: &RefSample,
+    ) -> Result<[f64; 4], Fault>
+    where
+        Self: Clone,
+    {
+        guard::check_inputs(t, state, reference)?;
+        let position = self.position.states();
+        let attitude = self.attitude.states();
+        let filters = (self.phi_filter, self.theta_filter);
+        let saturation = self.saturation;
+        let diag = self.diag;
+        let u = self.update(t, state, reference);
+        match guard::refusal(&u, self) {
+            None => Ok(u),
+            Some(fault) => {
+                self.position.restore(position);
+                self.attitude.restore(attitude);
+                (self.phi_filter, self.theta_filter) = filters;
+                self.saturation = saturation;
+                self.diag = diag;
+                Err(fault)
+            }
+        }
     }
 
     fn nonfinite_state(&self) -> Option<&'static str> {

@@ -42,8 +42,18 @@ impl HinfAttitude {
 }
 
 impl AttitudeLaw for HinfAttitude {
+    type States = Vector3<f64>;
+
     fn reset(&mut self) {
         self.integral = Vector3::zeros();
+    }
+
+    fn states(&self) -> Self::States {
+        self.integral
+    }
+
+    fn restore(&mut self, states: Self::States) {
+        self.integral = states;
     }
 
     fn nonfinite_state(&self) -> Option<&'static str> {

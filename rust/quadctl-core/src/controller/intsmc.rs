@@ -44,9 +44,20 @@ impl IntSmcAttitude {
 }
 
 impl AttitudeLaw for IntSmcAttitude {
+    type States = [Vector3<f64>; 2];
+
     fn reset(&mut self) {
         self.int_w = Vector3::zeros();
         self.int_n = Vector3::zeros();
+    }
+
+    fn states(&self) -> Self::States {
+        [self.int_w, self.int_n]
+    }
+
+    fn restore(&mut self, [int_w, int_n]: Self::States) {
+        self.int_w = int_w;
+        self.int_n = int_n;
     }
 
     fn nonfinite_state(&self) -> Option<&'static str> {

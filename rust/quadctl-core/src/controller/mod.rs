@@ -261,6 +261,20 @@ impl Controller for AnyController {
         }
     }
 
+    /// The variant's own checked update (each saves only what it needs to undo).
+    fn try_update(
+        &mut self,
+        t: f64,
+        state: &State,
+        reference: &RefSample,
+    ) -> Result<[f64; 4], Fault> {
+        match self {
+            AnyController::Rbfnn(c) => c.try_update(t, state, reference),
+            AnyController::Backstepping(c) => c.try_update(t, state, reference),
+            AnyController::Se3(c) => c.try_update(t, state, reference),
+        }
+    }
+
     fn diagnostics(&self) -> &Diagnostics {
         match self {
             AnyController::Rbfnn(c) => c.diagnostics(),

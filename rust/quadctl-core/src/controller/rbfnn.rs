@@ -267,8 +267,18 @@ impl RbfnnPosition {
 }
 
 impl PositionLaw for RbfnnPosition {
+    type States = SMatrix<f64, NODES, 3>;
+
     fn reset(&mut self) {
         self.net.weights = SMatrix::zeros();
+    }
+
+    fn states(&self) -> Self::States {
+        self.net.weights
+    }
+
+    fn restore(&mut self, states: Self::States) {
+        self.net.weights = states;
     }
 
     fn nonfinite_state(&self) -> Option<&'static str> {
