@@ -37,12 +37,22 @@ impl Backstepping {
 }
 
 impl PositionLaw for Backstepping {
+    type States = Vector3<f64>;
+
     fn reset(&mut self) {
         self.chi = Vector3::zeros();
     }
 
+    fn states(&self) -> Self::States {
+        self.chi
+    }
+
+    fn restore(&mut self, states: Self::States) {
+        self.chi = states;
+    }
+
     fn nonfinite_state(&self) -> Option<&'static str> {
-        (!all_finite(self.chi.iter())).then_some("position integral chi")
+        (!all_finite(self.chi.as_slice())).then_some("position integral chi")
     }
 
     fn desired_acceleration(

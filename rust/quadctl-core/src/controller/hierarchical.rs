@@ -5,6 +5,7 @@ use nalgebra::Vector3;
 
 use super::allocation::allocate;
 use super::attitude_reference::{thrust_and_attitude, thrust_vector, AttitudeRef, CommandFilter};
+use super::guard::{self, Fault};
 use super::{Controller, Diagnostics, Gains, FLAG_THRUST_LIMIT, FLAG_TILT_LIMIT};
 use crate::dynamics::{attitude, EulerTrig, State};
 use crate::params::QuadParams;
@@ -24,7 +25,14 @@ pub struct Saturation {
 
 /// A translational law: the desired acceleration `a` (with `g e3`) the thrust must produce.
 pub trait PositionLaw {
+    /// The internal states the law advances each period (integrals, weights): what a checked
+    /// update saves before the update and puts back if it refuses it.
+    type States: Copy;
     fn reset(&mut self);
+    /// A copy of the [`States`](Self::States).
+    fn states(&self) -> Self::States;
+    /// Put back states taken by [`states`](Self::states).
+    fn restore(&mut self, states: Self::States);
     /// The first of the law's internal states that is not finite, by name (see
     /// [`Controller::nonfinite_state`]); `None` for a law without states.
     fn nonfinite_state(&self) -> Option<&'static str> {
@@ -45,7 +53,14 @@ pub trait PositionLaw {
 
 /// A rotational law: the generalized torques `tau` that track the attitude references.
 pub trait AttitudeLaw {
+    /// The internal states the law advances each period (the integrals): what a checked
+    /// update saves before the update and puts back if it refuses it.
+    type States: Copy;
     fn reset(&mut self);
+    /// A copy of the [`States`](Self::States).
+    fn states(&self) -> Self::States;
+    /// Put back states taken by [`states`](Self::states).
+    fn restore(&mut self, states: Self::States);
     /// The first of the law's internal states that is not finite, by name (see
     /// [`Controller::nonfinite_state`]); `None` for a law without states.
     fn nonfinite_state(&self) -> Option<&'static str> {
@@ -122,15 +137,18 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
     }
 
     fn update(&mut self, _t: f64, s: &State, r: &RefSample) -> [f64; 4] {
-        let mut diag = Diagnostics::default();
         let hold = self.saturation;
+        // The diagnostics are written in place, every field every update (a law without a
+        // network leaves f_hat and w_norm at zero).
+        self.diag.f_hat = Vector3::zeros();
+        self.diag.w_norm = 0.0;
         let a = self.position.desired_acceleration(
             s,
             r,
             &self.params,
             self.h,
             hold.position,
-            &mut diag,
+            &mut self.diag,
         );
         // The measured attitude's sines and cosines, once, for eq. (25) and for M and C.
         let trig = EulerTrig::new(&attitude(s));
@@ -163,23 +181,23 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
         let mut u = [cmd.thrust, tau[0], tau[1], tau[2]];
         let mut flags = cmd.flags;
         let mut axes = [false; 3];
+        self.diag.rotor_commands = None;
         if let Some(act) = &self.rotors {
             let out = allocate(act, &self.params, &u, &trig);
             u = out.control;
             flags |= out.flags;
             axes = out.saturated_axes;
-            diag.rotor_commands = Some(out.rotor_commands);
+            self.diag.rotor_commands = Some(out.rotor_commands);
         }
         self.saturation = Saturation {
             position: flags & (FLAG_TILT_LIMIT | FLAG_THRUST_LIMIT) != 0,
             axes,
         };
-        diag.eta_r = att.eta;
-        diag.eta_r_d = att.eta_d;
-        diag.eta_r_dd = att.eta_dd;
-        diag.attitude_command = [cmd.phi, cmd.theta];
-        diag.flags = flags;
-        self.diag = diag;
+        self.diag.eta_r = att.eta;
+        self.diag.eta_r_d = att.eta_d;
+        self.diag.eta_r_dd = att.eta_dd;
+        self.diag.attitude_command = [cmd.phi, cmd.theta];
+        self.diag.flags = flags;
         u
     }
 
@@ -189,6 +207,39 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
 
     fn period(&self) -> f64 {
         self.h
+    }
+
+    /// [`guard::checked_update`] with a smaller undo: instead of a copy of the whole
+    /// controller (parameters, gains and the network's constants included), only what an
+    /// update changes is saved: the laws' [`States`](PositionLaw::States), the command
+    /// filters, the saturation of the last period and the diagnostics.
+    fn try_update(
+        &mut self,
+        t: f64,
+        state: &State,
+        reference: &RefSample,
+    ) -> Result<[f64; 4], Fault>
+    where
+        Self: Clone,
+    {
+        guard::check_inputs(t, state, reference)?;
+        let position = self.position.states();
+        let attitude = self.attitude.states();
+        let filters = (self.phi_filter, self.theta_filter);
+        let saturation = self.saturation;
+        let diag = self.diag;
+        let u = self.update(t, state, reference);
+        match guard::refusal(&u, self) {
+            None => Ok(u),
+            Some(fault) => {
+                self.position.restore(position);
+                self.attitude.restore(attitude);
+                (self.phi_filter, self.theta_filter) = filters;
+                self.saturation = saturation;
+                self.diag = diag;
+                Err(fault)
+            }
+        }
     }
 
     fn nonfinite_state(&self) -> Option<&'static str> {

@@ -42,12 +42,22 @@ impl HinfAttitude {
 }
 
 impl AttitudeLaw for HinfAttitude {
+    type States = Vector3<f64>;
+
     fn reset(&mut self) {
         self.integral = Vector3::zeros();
     }
 
+    fn states(&self) -> Self::States {
+        self.integral
+    }
+
+    fn restore(&mut self, states: Self::States) {
+        self.integral = states;
+    }
+
     fn nonfinite_state(&self) -> Option<&'static str> {
-        (!all_finite(self.integral.iter())).then_some("attitude integral")
+        (!all_finite(self.integral.as_slice())).then_some("attitude integral")
     }
 
     fn torque(

@@ -44,15 +44,26 @@ impl IntSmcAttitude {
 }
 
 impl AttitudeLaw for IntSmcAttitude {
+    type States = [Vector3<f64>; 2];
+
     fn reset(&mut self) {
         self.int_w = Vector3::zeros();
         self.int_n = Vector3::zeros();
     }
 
+    fn states(&self) -> Self::States {
+        [self.int_w, self.int_n]
+    }
+
+    fn restore(&mut self, [int_w, int_n]: Self::States) {
+        self.int_w = int_w;
+        self.int_n = int_n;
+    }
+
     fn nonfinite_state(&self) -> Option<&'static str> {
-        if !all_finite(self.int_w.iter()) {
+        if !all_finite(self.int_w.as_slice()) {
             Some("outer integral int_w")
-        } else if !all_finite(self.int_n.iter()) {
+        } else if !all_finite(self.int_n.as_slice()) {
             Some("inner integral int_n")
         } else {
             None
@@ -92,6 +103,8 @@ impl AttitudeLaw for IntSmcAttitude {
         let s_n = ev + self.int_n * self.k_n;
         let m = trig.mass_matrix(p);
         let mut tau = m * (v_d + ev * self.k_n) + trig.coriolis_vector(&eta_d, p);
+        // One scalar tanh per axis, not tanh_lanes: the lanes cost the same on the flight's
+        // small arguments and twice as much once an integral saturates a sigmoid.
         for i in 0..3 {
             tau[i] += self.rho_n * self.sig_n.value(s_n[i]);
         }
