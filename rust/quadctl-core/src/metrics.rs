@@ -7,14 +7,108 @@
 //! flight that diverged before the window opened the steady-state metrics are NaN.
 
 use crate::closed_loop::{Flight, Recorder, Sample};
-use crate::dynamics::{attitude, EulerTrig};
-use crate::math::sqrt;
+use crate::dynamics::{EulerTrig, State};
+use crate::math::{sincos_lanes, sqrt};
 use crate::mixer::Layout;
 use crate::params::QuadParams;
 use crate::plant::rotors::{demanded_squared_speeds, signed_speeds};
 
 /// A rotor command within this share of `omega_max` of a speed limit sits at that limit.
 pub const AT_LIMIT_TOLERANCE: f64 = 1e-9;
+
+/// The squared rotor speeds `u = [T, tau]` needs at the attitude of state `x`, bit for bit
+/// [`demanded_squared_speeds`] at `EulerTrig::new(attitude(x))`: `M_b = W^-T tau` involves roll
+/// and pitch only, so only their sines and cosines are computed (the same `sincos_lanes` pair
+/// `EulerTrig::new` evaluates), not the yaw's.
+#[inline]
+pub fn demanded_squared_speeds_at(
+    layout: Layout,
+    u: &[f64; 4],
+    x: &State,
+    p: &QuadParams,
+) -> [f64; 4] {
+    let ([sf, st], [cf, ct]) = sincos_lanes([x[3], x[4]]);
+    // `tau_to_body_moment` reads no yaw term.
+    let trig = EulerTrig {
+        sf,
+        cf,
+        st,
+        ct,
+        sp: f64::NAN,
+        cp: f64::NAN,
+    };
+    demanded_squared_speeds(layout, u, &trig, p)
+}
+
+/// The largest `v` with `sqrt(v) <= x`, so that for every `v >= 0` (and NaN)
+/// `v <= square_at_most(x)` is exactly `sqrt(v) <= x` (`sqrt` is correctly rounded, hence
+/// monotonic): `-inf` for `x < 0` (no `v >= 0` qualifies), NaN for NaN.
+fn square_at_most(x: f64) -> f64 {
+    if x.is_nan() {
+        return f64::NAN;
+    }
+    if x < 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    if x == f64::INFINITY {
+        return f64::INFINITY;
+    }
+    let mut v = x * x;
+    while sqrt(v) > x {
+        v = v.next_down();
+    }
+    while sqrt(v.next_up()) <= x {
+        v = v.next_up();
+    }
+    v
+}
+
+/// The smallest `v >= 0` with `sqrt(v) >= x` for a finite `x > 0`, so that for every `v`
+/// (and NaN) `v >= square_at_least(x)` is exactly `sqrt(v) >= x`.
+fn square_at_least(x: f64) -> f64 {
+    debug_assert!(x > 0.0 && x.is_finite());
+    let mut v = x * x;
+    while sqrt(v) < x {
+        v = v.next_up();
+    }
+    while sqrt(v.next_down()) >= x {
+        v = v.next_down();
+    }
+    v
+}
+
+/// What the rotor metrics compare a speed command against: the "at a limit" thresholds on the
+/// speed (rad/s), and, for the ideal plant (whose speed commands are the signed square roots
+/// of the demanded squared speeds, [`signed_speeds`]), the same thresholds on the squared
+/// speed, so that no square root is taken per sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SpeedThresholds {
+    /// A command `c <= at_min` sits at the lower limit.
+    at_min: f64,
+    /// A command `c >= at_max` sits at the upper limit.
+    at_max: f64,
+    /// `signed_speeds(w) <= at_min` exactly when `w <= at_min_squared`, and
+    /// `signed_speeds(w) >= at_max` exactly when `w >= at_max_squared`; `None` when the limits
+    /// are not both positive and finite (not a valid vehicle), where the square roots are
+    /// taken.
+    squared: Option<(f64, f64)>,
+}
+
+impl SpeedThresholds {
+    fn new(omega_min: f64, omega_max: f64) -> Self {
+        let tol = AT_LIMIT_TOLERANCE * omega_max;
+        let (at_min, at_max) = (omega_min + tol, omega_max - tol);
+        // `signed_speeds(w) <= at_min`: true for every `w < 0` (a non-positive speed), and
+        // `sqrt(w) <= at_min` otherwise. `>= at_max`: false for `w < 0`, `sqrt(w) >= at_max`
+        // otherwise. Both are one comparison of `w` once `at_min >= 0` and `at_max > 0`.
+        let valid = at_min > 0.0 && at_min.is_finite() && at_max > 0.0 && at_max.is_finite();
+        Self {
+            at_min,
+            at_max,
+            squared: valid.then(|| (square_at_most(at_min), square_at_least(at_max))),
+        }
+    }
+}
 
 /// The parameters of the metrics: steady-state window (s), recovery band on the position
 /// error norm (m), and the end of the initial transient (s).
@@ -176,6 +270,11 @@ pub struct MetricsRecorder {
     last_pos_norm2: f64,
     last_att_norm2: f64,
     windows: [Window; 6],
+    /// The channels with a disturbance, in channel order: `windows[active[..n_active]]`.
+    active: [usize; 6],
+    n_active: usize,
+    /// `sqrt(v) > recovery_band` exactly when `v > band_squared` (for `v >= 0`).
+    band_squared: f64,
     effort: [f64; 4],
     chatter: [f64; 4],
     previous_u: Option<[f64; 4]>,
@@ -183,10 +282,12 @@ pub struct MetricsRecorder {
     negative: u64,
     over: u64,
     infeasible: u64,
-    /// Rotor layout and speed limits the feasibility is judged against.
+    /// Rotor layout and speed limits the feasibility is judged against: `omega_min^2` and
+    /// `omega_max^2`.
     layout: Layout,
-    omega_min: f64,
-    omega_max: f64,
+    omega_min_squared: f64,
+    omega_max_squared: f64,
+    thresholds: SpeedThresholds,
     at_min: [u64; 4],
     at_max: [u64; 4],
 }
@@ -196,11 +297,14 @@ impl MetricsRecorder {
     pub fn new(flight: &Flight, cfg: MetricsConfig) -> Self {
         let h = flight.period();
         let mut windows = [Window::default(); 6];
+        let (mut active, mut n_active) = ([0; 6], 0);
         let d = &flight.disturbances;
         for (c, window) in windows.iter_mut().enumerate() {
             if d.magnitude[c] == 0.0 {
                 continue;
             }
+            active[n_active] = c;
+            n_active += 1;
             let onset = d.onset[c];
             // The window runs to the next strictly later onset among the active channels.
             let mut end = f64::INFINITY;
@@ -216,6 +320,12 @@ impl MetricsRecorder {
                 ..Window::default()
             };
         }
+        let omega_min = flight.plant.actuators.map(|a| a.omega_min).unwrap_or(0.0);
+        let omega_max = flight
+            .plant
+            .actuators
+            .map(|a| a.omega_max)
+            .unwrap_or(flight.params.omega_max);
         Self {
             cfg,
             params: flight.params,
@@ -230,6 +340,9 @@ impl MetricsRecorder {
             last_pos_norm2: f64::NAN,
             last_att_norm2: f64::NAN,
             windows,
+            active,
+            n_active,
+            band_squared: square_at_most(cfg.recovery_band),
             effort: [0.0; 4],
             chatter: [0.0; 4],
             previous_u: None,
@@ -238,12 +351,9 @@ impl MetricsRecorder {
             over: 0,
             infeasible: 0,
             layout: flight.plant.actuators.map(|a| a.layout).unwrap_or_default(),
-            omega_min: flight.plant.actuators.map(|a| a.omega_min).unwrap_or(0.0),
-            omega_max: flight
-                .plant
-                .actuators
-                .map(|a| a.omega_max)
-                .unwrap_or(flight.params.omega_max),
+            omega_min_squared: omega_min * omega_min,
+            omega_max_squared: omega_max * omega_max,
+            thresholds: SpeedThresholds::new(omega_min, omega_max),
             at_min: [0; 4],
             at_max: [0; 4],
         }
@@ -317,15 +427,17 @@ impl Recorder for MetricsRecorder {
         }
         self.last_pos_norm2 = ep2;
         self.last_att_norm2 = ea2;
-        // A non-finite error counts as outside.
-        let pos_norm = sqrt(ep2);
-        let outside = pos_norm.is_nan() || pos_norm > self.cfg.recovery_band;
-        for w in self.windows.iter_mut() {
-            if w.active && s.t >= w.onset && s.t < w.end {
-                w.samples += 1;
-                w.last_sample_outside = outside;
-                if outside {
-                    w.last_outside = Some(s.k);
+        if self.n_active > 0 {
+            // `|e_p| > band`, compared squared; a non-finite error counts as outside.
+            let outside = ep2.is_nan() || ep2 > self.band_squared;
+            for &c in &self.active[..self.n_active] {
+                let w = &mut self.windows[c];
+                if s.t >= w.onset && s.t < w.end {
+                    w.samples += 1;
+                    w.last_sample_outside = outside;
+                    if outside {
+                        w.last_outside = Some(s.k);
+                    }
                 }
             }
         }
@@ -340,32 +452,43 @@ impl Recorder for MetricsRecorder {
         }
         self.previous_u = Some(u);
         // The squared rotor speeds the command needs at the vehicle's attitude (M_b = W^-T tau).
-        let trig = EulerTrig::new(&attitude(x));
-        let w = demanded_squared_speeds(self.layout, &u, &trig, &self.params);
-        let (lo, limit) = (
-            self.omega_min * self.omega_min,
-            self.omega_max * self.omega_max,
-        );
+        let w = demanded_squared_speeds_at(self.layout, &u, x, &self.params);
+        let (lo, limit) = (self.omega_min_squared, self.omega_max_squared);
         let negative = w.iter().any(|&v| v < 0.0);
         let over = w.iter().any(|&v| v > limit);
         self.negative += negative as u64;
         self.over += over as u64;
         self.infeasible += (negative || over || w.iter().any(|&v| v < lo)) as u64;
-        let commands = match &s.rotors {
-            Some(r) => r.commands,
-            None => signed_speeds(&w),
-        };
         // "At a limit" within 1e-9 of the top speed: an allocation that fills a rotor's range
         // exactly lands on the limit to within rounding.
-        let tol = AT_LIMIT_TOLERANCE * self.omega_max;
-        for (i, &c) in commands.iter().enumerate() {
-            self.at_min[i] += (c <= self.omega_min + tol) as u64;
-            self.at_max[i] += (c >= self.omega_max - tol) as u64;
+        let th = &self.thresholds;
+        match (&s.rotors, th.squared) {
+            (Some(r), _) => self.count_at_limits(&r.commands),
+            // The ideal plant's commands are `signed_speeds(w)`: compared squared.
+            (None, Some((at_min2, at_max2))) => {
+                for (i, &v) in w.iter().enumerate() {
+                    self.at_min[i] += (v <= at_min2) as u64;
+                    self.at_max[i] += (v >= at_max2) as u64;
+                }
+            }
+            (None, None) => self.count_at_limits(&signed_speeds(&w)),
         }
         for &v in w.iter() {
             if v >= 0.0 && (self.rotor_w_max.is_nan() || v > self.rotor_w_max) {
                 self.rotor_w_max = v;
             }
+        }
+    }
+}
+
+impl MetricsRecorder {
+    /// Count the speed commands `commands` (rad/s) that sit at a limit.
+    #[inline]
+    fn count_at_limits(&mut self, commands: &[f64; 4]) {
+        let th = self.thresholds;
+        for (i, &c) in commands.iter().enumerate() {
+            self.at_min[i] += (c <= th.at_min) as u64;
+            self.at_max[i] += (c >= th.at_max) as u64;
         }
     }
 }
