@@ -126,3 +126,32 @@ def test_a_non_finite_reference_ends_the_flight_as_faulted(backend):
     r = quadctl.simulate(SHORT.replace(trajectory=traj), backend=backend)
     assert (r.status, len(r.t), r.t_end) == ("faulted", 0, 0.0)
     assert "non-finite at t = 0 s" in r.message and "reference[6]" in r.message
+
+
+@pytest.mark.parametrize("name", ["paper-4.1", "crazyflie-helix"])
+@pytest.mark.parametrize("record", ["full", 7])
+def test_a_single_flight_records_what_a_batch_records_bit_for_bit(name, record):
+    """`simulate` writes its samples straight into the memory its arrays view (one allocation
+    for all fields); `batch.simulate` keeps them in the core's own vectors. Same bits, same
+    shapes and dtypes, and the arrays are ordinary C-contiguous writeable arrays."""
+    s = quadctl.scenario(name)
+    one = quadctl.simulate(s, record=record)
+    (other,) = quadctl.batch.simulate([s], workers=1, record=record).results
+    fields = ("t", "state", "reference", "control", "rotor_commands", "rotor_speeds")
+    pairs = [(f, getattr(one, f), getattr(other, f)) for f in fields]
+    pairs += [(f, one.diagnostics[f], other.diagnostics[f]) for f in one.diagnostics]
+    for field, a, b in pairs:
+        assert a.shape == b.shape and a.dtype == b.dtype, field
+        assert a.tobytes() == b.tobytes(), field
+        assert a.flags.c_contiguous and a.flags.writeable, field
+    assert repr(one.metrics) == repr(other.metrics)  # NaN where no sample counts
+
+
+def test_a_diverged_flight_keeps_the_rows_it_flew():
+    """A flight that stops early shows only the samples it recorded, in arrays of that length."""
+    s = quadctl.scenario("paper-4.1").replace(gains={"adapt": 1e5})
+    r = quadctl.simulate(s)
+    (b,) = quadctl.batch.simulate([s], workers=1, record="full").results
+    assert r.status == b.status != "completed"
+    assert len(r.t) == len(b.t) < s.steps + 1
+    assert r.state.shape == (len(r.t), 12) and r.state.tobytes() == b.state.tobytes()

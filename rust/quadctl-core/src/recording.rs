@@ -1,11 +1,48 @@
 //! Recorders that keep a flight in memory (`std` only): the whole trajectory, or every k-th
-//! sample, as flat row-major arrays ready to hand to numpy without copying.
+//! sample, as flat row-major arrays ready to hand to numpy without copying, either in vectors
+//! of their own ([`TrajectoryRecorder`]) or in memory the caller provides ([`ColumnRecorder`],
+//! e.g. the numpy arrays a Python flight returns, so that nothing is copied or moved after the
+//! flight).
+
+use core::mem::MaybeUninit;
 
 use crate::closed_loop::{Flight, Recorder, Sample};
-use crate::dynamics::{attitude, EulerTrig};
+use crate::metrics::demanded_squared_speeds_at;
 use crate::mixer::Layout;
 use crate::params::QuadParams;
-use crate::plant::rotors::{demanded_squared_speeds, signed_speeds};
+use crate::plant::rotors::signed_speeds;
+
+/// The recorded fields and their widths (values per sample), in the order of
+/// [`Columns`] and of [`TrajectoryRecorder`]'s vectors; `flags` is one byte per sample.
+pub const FIELDS: [(&str, usize); 12] = [
+    ("t", 1),
+    ("state", 12),
+    ("reference", 12),
+    ("control", 4),
+    ("f_hat", 3),
+    ("w_norm", 1),
+    ("attitude_command", 2),
+    ("eta_r_dd", 3),
+    ("flags", 1),
+    ("noise", 6),
+    ("rotor_commands", 4),
+    ("rotor_speeds", 4),
+];
+
+/// The rotor speed commands and speeds of a sample (rad/s): the rotors' own on a plant that
+/// has them; on the ideal plant both are the signed speeds the command needs at the
+/// vehicle's attitude (`+` layout).
+#[inline]
+fn rotor_row(s: &Sample<'_>, params: &QuadParams) -> ([f64; 4], [f64; 4]) {
+    match &s.rotors {
+        Some(r) => (r.commands, r.speeds),
+        None => {
+            let w = demanded_squared_speeds_at(Layout::Plus, &s.control, s.state, params);
+            let speeds = signed_speeds(&w);
+            (speeds, speeds)
+        }
+    }
+}
 
 /// Keeps every `every`-th sample (`k % every == 0`) of a flight.
 #[derive(Debug, Clone, Default)]
@@ -147,19 +184,140 @@ impl Recorder for TrajectoryRecorder {
         self.eta_r_dd.extend_from_slice(d.eta_r_dd.as_slice());
         self.flags.push(d.flags);
         self.noise.extend_from_slice(&s.noise);
-        match &s.rotors {
-            Some(r) => {
-                self.rotor_commands.extend_from_slice(&r.commands);
-                self.rotor_speeds.extend_from_slice(&r.speeds);
-            }
-            None => {
-                let trig = EulerTrig::new(&attitude(s.state));
-                let w = demanded_squared_speeds(Layout::Plus, &s.control, &trig, &self.params);
-                let speeds = signed_speeds(&w);
-                self.rotor_commands.extend_from_slice(&speeds);
-                self.rotor_speeds.extend_from_slice(&speeds);
+        let (commands, speeds) = rotor_row(s, &self.params);
+        self.rotor_commands.extend_from_slice(&commands);
+        self.rotor_speeds.extend_from_slice(&speeds);
+    }
+}
+
+/// The arrays a [`ColumnRecorder`] writes into, in the layout of [`FIELDS`]: each holds
+/// `width * capacity` values (row-major), `capacity` being the length of `t`. The memory may
+/// be uninitialised (fresh pages are then first touched by the flight's own writes, once):
+/// the first [`ColumnRecorder::len`] rows of every array are written, the rest left alone.
+#[derive(Debug)]
+pub struct Columns<'a> {
+    pub t: &'a mut [MaybeUninit<f64>],
+    pub state: &'a mut [MaybeUninit<f64>],
+    pub reference: &'a mut [MaybeUninit<f64>],
+    pub control: &'a mut [MaybeUninit<f64>],
+    pub f_hat: &'a mut [MaybeUninit<f64>],
+    pub w_norm: &'a mut [MaybeUninit<f64>],
+    pub attitude_command: &'a mut [MaybeUninit<f64>],
+    pub eta_r_dd: &'a mut [MaybeUninit<f64>],
+    pub flags: &'a mut [MaybeUninit<u8>],
+    pub noise: &'a mut [MaybeUninit<f64>],
+    pub rotor_commands: &'a mut [MaybeUninit<f64>],
+    pub rotor_speeds: &'a mut [MaybeUninit<f64>],
+}
+
+impl Columns<'_> {
+    /// Samples each array has room for.
+    pub fn capacity(&self) -> usize {
+        self.t.len()
+    }
+
+    /// The lengths of the arrays, in the order of [`FIELDS`].
+    fn lengths(&self) -> [usize; 12] {
+        [
+            self.t.len(),
+            self.state.len(),
+            self.reference.len(),
+            self.control.len(),
+            self.f_hat.len(),
+            self.w_norm.len(),
+            self.attitude_command.len(),
+            self.eta_r_dd.len(),
+            self.flags.len(),
+            self.noise.len(),
+            self.rotor_commands.len(),
+            self.rotor_speeds.len(),
+        ]
+    }
+}
+
+/// The arrays given to [`ColumnRecorder::new`] do not have the widths of [`FIELDS`] for one
+/// common number of samples: `field` has `len` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ShapeError {
+    pub field: &'static str,
+    pub len: usize,
+}
+
+/// Keeps every `every`-th sample (`k % every == 0`) of a flight, as [`TrajectoryRecorder`]
+/// does, bit for bit, but in arrays its caller owns: row `i` of each array is the `i`-th kept
+/// sample, and [`len`](Self::len) rows are written. Samples beyond the arrays' capacity are
+/// not kept (a flight of `steps` periods keeps `steps / every + 1`).
+#[derive(Debug)]
+pub struct ColumnRecorder<'a> {
+    every: u64,
+    len: usize,
+    cols: Columns<'a>,
+    params: QuadParams,
+}
+
+impl<'a> ColumnRecorder<'a> {
+    /// A recorder for `flight` keeping every `every`-th sample in `cols`.
+    pub fn new(flight: &Flight, every: u64, cols: Columns<'a>) -> Result<Self, ShapeError> {
+        let n = cols.capacity();
+        for ((field, width), len) in FIELDS.iter().zip(cols.lengths()) {
+            if len != width * n {
+                return Err(ShapeError { field, len });
             }
         }
+        Ok(Self {
+            every: every.max(1),
+            len: 0,
+            cols,
+            params: flight.params,
+        })
+    }
+
+    /// Samples needed for every `every`-th sample of `flight`.
+    pub fn capacity_for(flight: &Flight, every: u64) -> u64 {
+        flight.steps() / every.max(1) + 1
+    }
+
+    /// Number of rows written.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+/// `dst[i * N .. (i + 1) * N] = src`.
+#[inline(always)]
+fn put<const N: usize>(dst: &mut [MaybeUninit<f64>], i: usize, src: &[f64; N]) {
+    for (d, &v) in dst[i * N..(i + 1) * N].iter_mut().zip(src) {
+        d.write(v);
+    }
+}
+
+impl Recorder for ColumnRecorder<'_> {
+    fn record(&mut self, s: &Sample<'_>) {
+        if !s.k.is_multiple_of(self.every) || self.len == self.cols.capacity() {
+            return;
+        }
+        let (i, c, d) = (self.len, &mut self.cols, s.diagnostics);
+        let state: &[f64; 12] = s.state.as_slice().try_into().unwrap();
+        let f_hat: &[f64; 3] = d.f_hat.as_slice().try_into().unwrap();
+        let eta_r_dd: &[f64; 3] = d.eta_r_dd.as_slice().try_into().unwrap();
+        c.t[i].write(s.t);
+        put(c.state, i, state);
+        put(c.reference, i, &s.reference);
+        put(c.control, i, &s.control);
+        put(c.f_hat, i, f_hat);
+        c.w_norm[i].write(d.w_norm);
+        put(c.attitude_command, i, &d.attitude_command);
+        put(c.eta_r_dd, i, eta_r_dd);
+        c.flags[i].write(d.flags);
+        put(c.noise, i, &s.noise);
+        let (commands, speeds) = rotor_row(s, &self.params);
+        put(c.rotor_commands, i, &commands);
+        put(c.rotor_speeds, i, &speeds);
+        self.len += 1;
     }
 }
 
@@ -174,6 +332,87 @@ mod tests {
             duration: steps as f64 / 1000.0,
             ..Flight::paper_4_1()
         }
+    }
+
+    /// Buffers for `n` samples of every field, uninitialised.
+    fn buffers(n: usize) -> (Vec<Vec<MaybeUninit<f64>>>, Vec<MaybeUninit<u8>>) {
+        let f64s = FIELDS
+            .iter()
+            .filter(|(f, _)| *f != "flags")
+            .map(|&(_, w)| vec![MaybeUninit::uninit(); w * n])
+            .collect();
+        (f64s, vec![MaybeUninit::uninit(); n])
+    }
+
+    fn columns<'a>(
+        f: &'a mut [Vec<MaybeUninit<f64>>],
+        flags: &'a mut [MaybeUninit<u8>],
+    ) -> Columns<'a> {
+        let [t, state, reference, control, f_hat, w_norm, attitude_command, eta_r_dd, noise, rotor_commands, rotor_speeds] =
+            f
+        else {
+            unreachable!()
+        };
+        Columns {
+            t,
+            state,
+            reference,
+            control,
+            f_hat,
+            w_norm,
+            attitude_command,
+            eta_r_dd,
+            flags,
+            noise,
+            rotor_commands,
+            rotor_speeds,
+        }
+    }
+
+    /// The arrays' contents cannot be read back without `unsafe` (they are `MaybeUninit`);
+    /// `tests/test_simulate.py` checks them bit for bit against `TrajectoryRecorder`'s.
+    #[test]
+    fn a_column_recorder_fills_its_rows_and_stops_at_its_capacity() {
+        use crate::closed_loop::{fly, Discard};
+        use crate::controller::{AnyController, ControllerKind, Gains};
+        let flight = flight_of(300);
+        for (every, room) in [(1, 301), (7, 43), (1, 100)] {
+            let (mut f, mut flags) = buffers(room);
+            let rec = ColumnRecorder::new(&flight, every, columns(&mut f, &mut flags)).unwrap();
+            let mut c = AnyController::new(
+                ControllerKind::RbfnnIntSmc,
+                &flight.params,
+                &Gains::default(),
+                flight.rate_hz,
+            )
+            .unwrap();
+            let mut rec = (rec, Discard);
+            let out = fly(&flight, &mut c, &mut rec).unwrap();
+            let kept = (out.samples - 1) / every + 1;
+            assert_eq!(
+                ColumnRecorder::capacity_for(&flight, every),
+                300 / every + 1
+            );
+            assert_eq!(
+                rec.0.len() as u64,
+                kept.min(room as u64),
+                "every {every}, room {room}"
+            );
+        }
+    }
+
+    #[test]
+    fn columns_of_the_wrong_width_are_refused() {
+        let (mut f, mut flags) = buffers(10);
+        f[1].pop();
+        let e = ColumnRecorder::new(&flight_of(9), 1, columns(&mut f, &mut flags)).unwrap_err();
+        assert_eq!(
+            e,
+            ShapeError {
+                field: "state",
+                len: 119
+            }
+        );
     }
 
     #[test]

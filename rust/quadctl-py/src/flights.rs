@@ -5,13 +5,14 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::ndarray::{ArrayView1, ArrayView2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use quadctl_core::closed_loop::{fly, Discard, Outcome, Status, Violation};
 use quadctl_core::controller::{AnyController, Controller, ControllerKind};
 use quadctl_core::metrics::{ErrorSummary, FlightMetrics, MetricsConfig, MetricsRecorder};
-use quadctl_core::recording::TrajectoryRecorder;
+use quadctl_core::recording::{ColumnRecorder, Columns, ReserveError, TrajectoryRecorder, FIELDS};
 use quadctl_core::{Flight, Gains};
 use rayon::prelude::*;
 
@@ -172,8 +173,184 @@ impl Job {
         })
         .map_err(Failure::Internal)?
     }
+
+    /// As [`run`](Self::run), keeping every `every`-th sample in `cols`; also returns the
+    /// number of rows written.
+    fn run_into(
+        &self,
+        every: u64,
+        cols: Columns<'_>,
+        cfg: MetricsConfig,
+        abort: &AtomicBool,
+    ) -> Result<(FlightOutput, usize), Failure> {
+        let invalid = |e: quadctl_core::CoreError| Failure::Invalid(e.to_string());
+        guarded("simulate", || {
+            let mut c = AnyController::for_vehicle(
+                self.kind,
+                &self.flight.params,
+                self.flight.plant.actuators,
+                &self.gains,
+                self.flight.rate_hz,
+            )
+            .map_err(invalid)?;
+            let samples = ColumnRecorder::new(&self.flight, every, cols).map_err(|e| {
+                Failure::Internal(format!("recorded arrays of the wrong shape: {e:?}"))
+            })?;
+            let metrics = MetricsRecorder::new(&self.flight, cfg);
+            let mut rec = (samples, (metrics, StopOnAbort(abort)));
+            let outcome = fly(&self.flight, &mut c, &mut rec).map_err(invalid)?;
+            let output = FlightOutput {
+                outcome,
+                metrics: rec.1 .0.finish(),
+                recording: None,
+            };
+            Ok((output, rec.0.len()))
+        })
+        .map_err(Failure::Internal)?
+    }
 }
 
+/// Where each recorded field starts in [`RecordingMemory`]: on a 64-byte boundary after the
+/// previous one.
+const FIELD_ALIGN: usize = 64;
+
+/// The memory of one flight's recorded arrays: a single allocation the core writes every
+/// sample into while it flies, and which the numpy arrays `simulate` returns then view, so
+/// that nothing is copied, moved or converted after the flight. It is freed when the last of
+/// those arrays goes (it is their `base`).
+///
+/// One allocation rather than twelve: freed and allocated again flight after flight, the
+/// allocator reuses its pages (no fresh-page faults; twelve separate arrays of 0.04 to 3.8
+/// MB were each mapped and unmapped anew). It is not advised onto transparent huge pages:
+/// measured on this project's machine (THP `madvise`, defrag `madvise`), a recording that
+/// stays alive while the next flight records took 90 ms instead of 33 ms with huge pages.
+#[pyclass(frozen, module = "quadctl._core")]
+struct RecordingMemory {
+    ptr: std::ptr::NonNull<u8>,
+    layout: std::alloc::Layout,
+    /// Samples each field has room for.
+    capacity: usize,
+    /// Byte offset of each field, in the order of `FIELDS`.
+    offsets: [usize; 12],
+}
+
+// SAFETY: the memory is owned by this object alone; it is written only through the
+// `Columns` of `columns` while no numpy array views it yet, and read through numpy arrays
+// afterwards (numpy's own rules for shared memory apply then).
+unsafe impl Send for RecordingMemory {}
+unsafe impl Sync for RecordingMemory {}
+
+impl Drop for RecordingMemory {
+    fn drop(&mut self) {
+        // SAFETY: allocated in `allocate` with this layout.
+        unsafe { std::alloc::dealloc(self.ptr.as_ptr(), self.layout) }
+    }
+}
+
+/// Bytes per value of a recorded field.
+fn value_bytes(field: &str) -> usize {
+    if field == "flags" {
+        1
+    } else {
+        8
+    }
+}
+
+impl RecordingMemory {
+    /// Memory for `capacity` samples, left uninitialised (zeroing it would touch every page
+    /// once more; only rows the flight wrote are ever shown); an allocation the allocator
+    /// refuses is a `ParameterError` naming the size.
+    fn allocate(capacity: usize) -> PyResult<Self> {
+        // The message of the core's own recorder, for the bytes the samples take.
+        let refused =
+            |bytes: u64| parameter_error(memory_message(&ReserveError { bytes }.to_string()));
+        let sample_bytes =
+            (capacity as u64).saturating_mul(TrajectoryRecorder::BYTES_PER_SAMPLE as u64);
+        let mut offsets = [0; 12];
+        let mut total: usize = 0;
+        for (i, &(field, width)) in FIELDS.iter().enumerate() {
+            offsets[i] = total;
+            let bytes = capacity
+                .checked_mul(width * value_bytes(field))
+                .and_then(|b| b.checked_next_multiple_of(FIELD_ALIGN))
+                .ok_or_else(|| refused(u64::MAX))?;
+            total = total.checked_add(bytes).ok_or_else(|| refused(u64::MAX))?;
+        }
+        let layout = std::alloc::Layout::from_size_align(total.max(FIELD_ALIGN), FIELD_ALIGN)
+            .map_err(|_| refused(sample_bytes))?;
+        // SAFETY: `layout` has a non-zero size.
+        let ptr = unsafe { std::alloc::alloc(layout) };
+        let ptr = std::ptr::NonNull::new(ptr).ok_or_else(|| refused(sample_bytes))?;
+        Ok(Self {
+            ptr,
+            layout,
+            capacity,
+            offsets,
+        })
+    }
+
+    /// The fields as the slices a `ColumnRecorder` writes into.
+    ///
+    /// SAFETY: call it once, before any numpy array views the memory, and let the slices go
+    /// before [`arrays`](Self::arrays) is called.
+    unsafe fn columns(&self) -> Columns<'_> {
+        let n = self.capacity;
+        let f64s = |i: usize| {
+            // SAFETY: field `i` starts 64-byte aligned inside the allocation and has room
+            // for `width * n` values that no other slice overlaps (`MaybeUninit`: not yet
+            // initialised).
+            unsafe {
+                let p = self.ptr.as_ptr().add(self.offsets[i]).cast();
+                std::slice::from_raw_parts_mut(p, FIELDS[i].1 * n)
+            }
+        };
+        Columns {
+            t: f64s(0),
+            state: f64s(1),
+            reference: f64s(2),
+            control: f64s(3),
+            f_hat: f64s(4),
+            w_norm: f64s(5),
+            attitude_command: f64s(6),
+            eta_r_dd: f64s(7),
+            // SAFETY: as above, `n` bytes.
+            flags: unsafe {
+                std::slice::from_raw_parts_mut(self.ptr.as_ptr().add(self.offsets[8]).cast(), n)
+            },
+            noise: f64s(9),
+            rotor_commands: f64s(10),
+            rotor_speeds: f64s(11),
+        }
+    }
+
+    /// Put the first `rows` rows of each field into `d` under its name, as numpy arrays
+    /// (`(rows, width)`, or `(rows,)` for width 1) whose base is this memory. `rows` must be
+    /// what the `ColumnRecorder` wrote (those rows are initialised).
+    fn arrays(this: Bound<'_, Self>, d: &Bound<'_, PyDict>, rows: usize) -> PyResult<()> {
+        let m = this.get();
+        let rows = rows.min(m.capacity);
+        for (i, &(field, width)) in FIELDS.iter().enumerate() {
+            // SAFETY: the first `rows * width` values of field `i` are written and lie inside
+            // the allocation, which lives as long as `this`, the arrays' base; nothing
+            // reallocates it.
+            let array = unsafe {
+                let p = m.ptr.as_ptr().add(m.offsets[i]);
+                if field == "flags" {
+                    let v = ArrayView1::from_shape_ptr(rows, p.cast_const());
+                    PyArray1::borrow_from_array(&v, this.clone().into_any()).into_any()
+                } else if width == 1 {
+                    let v = ArrayView1::from_shape_ptr(rows, p.cast::<f64>().cast_const());
+                    PyArray1::borrow_from_array(&v, this.clone().into_any()).into_any()
+                } else {
+                    let v = ArrayView2::from_shape_ptr((rows, width), p.cast::<f64>().cast_const());
+                    PyArray2::borrow_from_array(&v, this.clone().into_any()).into_any()
+                }
+            };
+            d.set_item(field, array)?;
+        }
+        Ok(())
+    }
+}
 /// Fly `flight` with `controller`, keeping every `every`-th sample (`None`: metrics only) and
 /// the full-rate metrics; the flight stops early once `abort` is set. Any controller: the
 /// shipped ones and a Python object (`crate::python_controller`) fly through the same loop,
@@ -385,13 +562,36 @@ pub fn simulate<'py>(
         .flight
         .steps()
         .saturating_mul(job.flight.substeps as u64);
-    let output = if periods <= SHORT_FLIGHT_PERIODS {
-        py.detach(|| job.run(every, cfg, &abort))
+    let short = periods <= SHORT_FLIGHT_PERIODS;
+    let Some(k) = every else {
+        let output = if short {
+            py.detach(|| job.run(None, cfg, &abort))
+        } else {
+            run_interruptible(py, &abort, || job.run(None, cfg, &abort))?
+        };
+        return match output {
+            Ok(out) => output_dict(py, &job.flight, Ok(out)),
+            Err(failure) => Err(failure.into_err()),
+        };
+    };
+    let capacity = ColumnRecorder::capacity_for(&job.flight, k);
+    let too_big = ReserveError { bytes: u64::MAX }.to_string();
+    let capacity =
+        usize::try_from(capacity).map_err(|_| parameter_error(memory_message(&too_big)))?;
+    let memory = RecordingMemory::allocate(capacity)?;
+    // SAFETY: no array views the memory before `arrays`, after the flight.
+    let cols = unsafe { memory.columns() };
+    let output = if short {
+        py.detach(|| job.run_into(k, cols, cfg, &abort))
     } else {
-        run_interruptible(py, &abort, || job.run(every, cfg, &abort))?
+        run_interruptible(py, &abort, || job.run_into(k, cols, cfg, &abort))?
     };
     match output {
-        Ok(out) => output_dict(py, &job.flight, Ok(out)),
+        Ok((out, rows)) => {
+            let d = output_dict(py, &job.flight, Ok(out))?;
+            RecordingMemory::arrays(Bound::new(py, memory)?, &d, rows)?;
+            Ok(d)
+        }
         Err(failure) => Err(failure.into_err()),
     }
 }
