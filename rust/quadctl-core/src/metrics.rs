@@ -367,7 +367,8 @@ impl MetricsRecorder {
                 n_windows += 1;
             }
         }
-        onsets[..n_windows].sort_by(f64::total_cmp);
+        // Distinct values: the unstable sort (in `core`) gives the one order.
+        onsets[..n_windows].sort_unstable_by(f64::total_cmp);
         let mut windows = [Window::default(); 6];
         for (i, w) in windows[..n_windows].iter_mut().enumerate() {
             // The window runs to the next strictly later onset among the active channels.
