@@ -495,6 +495,17 @@ impl MetricsRecorder {
 
 impl Recorder for MetricsRecorder {
     fn record(&mut self, s: &Sample<'_>) {
+        let w = demanded_squared_speeds_at(self.layout, &s.control, s.state, &self.params);
+        self.record_with_demand(s, &w);
+    }
+}
+
+impl MetricsRecorder {
+    /// [`record`](Recorder::record) with `w`, the squared rotor speeds the sample's command
+    /// needs at the vehicle's attitude (`demanded_squared_speeds_at` for this vehicle's
+    /// layout), computed once by a caller that needs them too.
+    #[inline]
+    pub fn record_with_demand(&mut self, s: &Sample<'_>, w: &[f64; 4]) {
         let r = &s.reference;
         let x = s.state;
         let e = [
@@ -530,8 +541,6 @@ impl Recorder for MetricsRecorder {
             }
         }
         self.previous_u = Some(u);
-        // The squared rotor speeds the command needs at the vehicle's attitude (M_b = W^-T tau).
-        let w = demanded_squared_speeds_at(self.layout, &u, x, &self.params);
         // The smallest and largest demand, NaN ignored (as `any(v < lo)` ignores it).
         let (mut lowest, mut highest) = (f64::INFINITY, f64::NEG_INFINITY);
         for &v in w.iter() {
@@ -556,16 +565,19 @@ impl Recorder for MetricsRecorder {
                     self.at_max[i] += (v >= at_max2) as u64;
                 }
             }
-            (None, None) => self.count_at_limits(&signed_speeds(&w)),
+            (None, None) => self.count_at_limits(&signed_speeds(w)),
         }
         // The largest non-negative demand so far (NaN until there is one).
         if highest >= 0.0 && (self.rotor_w_max.is_nan() || highest > self.rotor_w_max) {
             self.rotor_w_max = highest;
         }
     }
-}
 
-impl MetricsRecorder {
+    /// The rotor layout the demanded speeds are computed for.
+    pub fn layout(&self) -> Layout {
+        self.layout
+    }
+
     /// The recovery windows at sample `s`, whose squared position error norm is `ep2`.
     #[inline]
     fn recovery(&mut self, s: &Sample<'_>, ep2: f64) {

@@ -7,7 +7,7 @@
 use core::mem::MaybeUninit;
 
 use crate::closed_loop::{Flight, Recorder, Sample};
-use crate::metrics::demanded_squared_speeds_at;
+use crate::metrics::{demanded_squared_speeds_at, MetricsRecorder};
 use crate::mixer::Layout;
 use crate::params::QuadParams;
 use crate::plant::rotors::signed_speeds;
@@ -295,11 +295,16 @@ fn put<const N: usize>(dst: &mut [MaybeUninit<f64>], i: usize, src: &[f64; N]) {
     }
 }
 
-impl Recorder for ColumnRecorder<'_> {
-    fn record(&mut self, s: &Sample<'_>) {
-        if !s.k.is_multiple_of(self.every) || self.len == self.cols.capacity() {
-            return;
-        }
+impl ColumnRecorder<'_> {
+    /// Whether sample `s` is one to keep and there is room for it.
+    #[inline]
+    fn keeps(&self, s: &Sample<'_>) -> bool {
+        s.k.is_multiple_of(self.every) && self.len < self.cols.capacity()
+    }
+
+    /// Write sample `s` with its rotor speed commands and speeds as the next row.
+    #[inline]
+    fn write(&mut self, s: &Sample<'_>, commands: &[f64; 4], speeds: &[f64; 4]) {
         let (i, c, d) = (self.len, &mut self.cols, s.diagnostics);
         let state: &[f64; 12] = s.state.as_slice().try_into().unwrap();
         let f_hat: &[f64; 3] = d.f_hat.as_slice().try_into().unwrap();
@@ -314,10 +319,46 @@ impl Recorder for ColumnRecorder<'_> {
         put(c.eta_r_dd, i, eta_r_dd);
         c.flags[i].write(d.flags);
         put(c.noise, i, &s.noise);
-        let (commands, speeds) = rotor_row(s, &self.params);
-        put(c.rotor_commands, i, &commands);
-        put(c.rotor_speeds, i, &speeds);
+        put(c.rotor_commands, i, commands);
+        put(c.rotor_speeds, i, speeds);
         self.len += 1;
+    }
+}
+
+impl Recorder for ColumnRecorder<'_> {
+    fn record(&mut self, s: &Sample<'_>) {
+        if self.keeps(s) {
+            let (commands, speeds) = rotor_row(s, &self.params);
+            self.write(s, &commands, &speeds);
+        }
+    }
+}
+
+/// A [`ColumnRecorder`] and the [`MetricsRecorder`] of the same flight: on the ideal plant
+/// both need the squared rotor speeds the command asks for, computed here once a sample.
+/// Records exactly what the two record apart.
+#[derive(Debug)]
+pub struct ColumnsAndMetrics<'a> {
+    pub samples: ColumnRecorder<'a>,
+    pub metrics: MetricsRecorder,
+}
+
+impl Recorder for ColumnsAndMetrics<'_> {
+    fn record(&mut self, s: &Sample<'_>) {
+        // The ideal plant's recorded speeds are those of the `+` layout, the metrics' layout
+        // without actuators; otherwise each computes what it needs.
+        if s.rotors.is_some() || self.metrics.layout() != Layout::Plus {
+            self.metrics.record(s);
+            self.samples.record(s);
+            return;
+        }
+        let p = &self.samples.params;
+        let w = demanded_squared_speeds_at(Layout::Plus, &s.control, s.state, p);
+        self.metrics.record_with_demand(s, &w);
+        if self.samples.keeps(s) {
+            let speeds = signed_speeds(&w);
+            self.samples.write(s, &speeds, &speeds);
+        }
     }
 }
 

@@ -12,7 +12,9 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 use quadctl_core::closed_loop::{fly, Discard, Outcome, Status, Violation};
 use quadctl_core::controller::{AnyController, Controller, ControllerKind};
 use quadctl_core::metrics::{ErrorSummary, FlightMetrics, MetricsConfig, MetricsRecorder};
-use quadctl_core::recording::{ColumnRecorder, Columns, ReserveError, TrajectoryRecorder, FIELDS};
+use quadctl_core::recording::{
+    ColumnRecorder, Columns, ColumnsAndMetrics, ReserveError, TrajectoryRecorder, FIELDS,
+};
 use quadctl_core::{Flight, Gains};
 use rayon::prelude::*;
 
@@ -197,14 +199,15 @@ impl Job {
                 Failure::Internal(format!("recorded arrays of the wrong shape: {e:?}"))
             })?;
             let metrics = MetricsRecorder::new(&self.flight, cfg);
-            let mut rec = (samples, (metrics, StopOnAbort(abort)));
+            let both = ColumnsAndMetrics { samples, metrics };
+            let mut rec = (both, StopOnAbort(abort));
             let outcome = fly(&self.flight, &mut c, &mut rec).map_err(invalid)?;
             let output = FlightOutput {
                 outcome,
-                metrics: rec.1 .0.finish(),
+                metrics: rec.0.metrics.finish(),
                 recording: None,
             };
-            Ok((output, rec.0.len()))
+            Ok((output, rec.0.samples.len()))
         })
         .map_err(Failure::Internal)?
     }
