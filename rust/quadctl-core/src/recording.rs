@@ -290,9 +290,9 @@ impl<'a> ColumnRecorder<'a> {
 /// `dst[i * N .. (i + 1) * N] = src`.
 #[inline(always)]
 fn put<const N: usize>(dst: &mut [MaybeUninit<f64>], i: usize, src: &[f64; N]) {
-    for (d, &v) in dst[i * N..(i + 1) * N].iter_mut().zip(src) {
-        d.write(v);
-    }
+    // One array store (a block copy), not N element writes.
+    let row: &mut [MaybeUninit<f64>; N] = (&mut dst[i * N..(i + 1) * N]).try_into().unwrap();
+    *row = src.map(MaybeUninit::new);
 }
 
 impl ColumnRecorder<'_> {
@@ -439,6 +439,48 @@ mod tests {
                 kept.min(room as u64),
                 "every {every}, room {room}"
             );
+        }
+    }
+
+    #[test]
+    fn columns_and_metrics_measure_what_the_metrics_measure_alone() {
+        use crate::closed_loop::fly;
+        use crate::controller::{AnyController, ControllerKind, Gains};
+        use crate::metrics::MetricsConfig;
+        let v = crate::vehicle::CRAZYFLIE;
+        let with_rotors = Flight {
+            params: v.params,
+            plant: crate::PlantConfig {
+                actuators: v.actuators,
+                ..Default::default()
+            },
+            ..flight_of(2000)
+        };
+        for (flight, every) in [(flight_of(3000), 1), (flight_of(3000), 5), (with_rotors, 2)] {
+            let (mut f, mut flags) = buffers(ColumnRecorder::capacity_for(&flight, every) as usize);
+            let cfg = MetricsConfig::default();
+            let mut rec = (
+                ColumnsAndMetrics {
+                    samples: ColumnRecorder::new(&flight, every, columns(&mut f, &mut flags))
+                        .unwrap(),
+                    metrics: MetricsRecorder::new(&flight, cfg),
+                },
+                MetricsRecorder::new(&flight, cfg),
+            );
+            let mut c = AnyController::for_vehicle(
+                ControllerKind::RbfnnIntSmc,
+                &flight.params,
+                flight.plant.actuators,
+                &Gains::default(),
+                flight.rate_hz,
+            )
+            .unwrap();
+            let out = fly(&flight, &mut c, &mut rec).unwrap();
+            assert_eq!(
+                format!("{:?}", rec.0.metrics.finish()),
+                format!("{:?}", rec.1.finish())
+            );
+            assert_eq!(rec.0.samples.len() as u64, (out.samples - 1) / every + 1);
         }
     }
 
