@@ -5,8 +5,10 @@
     python3 benches/python_bench.py --section 4   # one section
 
 1. The flight of Example 4.1 (40 s at 1 kHz, 40,001 samples) with the Rust core, called from
-   Python (`quadctl.simulate(quadctl.scenario("paper-4.1"))`: full recording and metrics) and
-   metrics only, against the pure-Python reference (`backend="reference"`), and their ratio.
+   Python (`quadctl.simulate(quadctl.scenario("paper-4.1"))`: full recording and metrics),
+   metrics only, and full with every result kept alive (fresh memory for each), with the minor
+   page faults per flight, against the pure-Python reference (`backend="reference"`), and
+   their ratio.
 2. One `quadctl.Controller.update` called from Python with numpy float64 inputs, per call,
    next to a bare no-op Python call.
 3. A batch of paper-4.1 flights, metrics only, with `quadctl.batch.simulate(..., workers=1)`
@@ -59,6 +61,20 @@ def repeat(fn: Callable[[], object], n: int) -> list[float]:
     return times
 
 
+def minor_faults(fn: Callable[[], object], n: int) -> float:
+    """Median minor (fresh-page) faults of one call of `fn` (Linux and macOS; 0 elsewhere)."""
+    try:
+        import resource
+    except ImportError:  # Windows
+        return 0.0
+    counts = []
+    for _ in range(n):
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        fn()
+        counts.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+    return statistics.median(counts)
+
+
 def show(label: str, times: list[float], scale: float, unit: str) -> float:
     med = statistics.median(times) * scale
     print(f"  {label:<44} median {med:10.3f} {unit:<9} min {min(times) * scale:10.3f} {unit}  ({len(times)} repeats)")
@@ -83,6 +99,18 @@ def bench_flight(quick: bool) -> None:
         1e3,
         "ms",
     )
+    # Each result dropped before the next flight: the allocator may hand the same pages back.
+    faults = minor_faults(lambda: quadctl.simulate(s), n_rust)
+    kept: list[object] = []
+    show(
+        "the same, full, every result kept alive",
+        repeat(lambda: kept.append(quadctl.simulate(s)), n_rust),
+        1e3,
+        "ms",
+    )
+    kept_faults = minor_faults(lambda: kept.append(quadctl.simulate(s)), n_rust)
+    kept.clear()
+    print(f"  {'minor page faults per flight, full':<44} {faults:10.0f}     (results kept alive: {kept_faults:.0f})")
     n_ref = 1 if quick else 3
     ref = show(
         "pure-Python reference (backend='reference')",
