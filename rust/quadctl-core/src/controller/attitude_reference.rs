@@ -53,14 +53,15 @@ pub fn thrust_and_attitude(
     if clamped {
         flags |= FLAG_PHI_CLAMP;
     }
-    let phi = asin(arg_phi);
-    let (arg_theta, clamped) = clamp_unit((u1 * cp + u2 * sp) / cos(phi));
+    // cos(phi_r) = cos(asin(arg_phi)) = sqrt((1 - arg)(1 + arg)): it does not wait for the
+    // arcsin, so the two arcsines of (25) are independent and overlap.
+    let (arg_theta, clamped) = clamp_unit((u1 * cp + u2 * sp) / cos_of_asin(arg_phi));
     if clamped {
         flags |= FLAG_THETA_CLAMP;
     }
     AttitudeCommand {
         thrust,
-        phi,
+        phi: asin(arg_phi),
         theta: asin(arg_theta),
         flags,
     }
@@ -126,6 +127,16 @@ pub fn thrust_vector(
         theta,
         flags,
     }
+}
+
+/// `cos(asin(x))` for `x` in `[-1, 1]`, as `sqrt((1 - x)(1 + x))` (within an ulp or two of the
+/// cosine of the rounded arcsine; `1 - x` is exact for `|x| >= 1/2`), and no smaller than
+/// `cos(fl(pi/2))`, what the cosine of the rounded arcsine of `+-1` is: the division by it
+/// stays finite at a clamped argument, as it was with `cos(asin(x))`.
+#[inline]
+fn cos_of_asin(x: f64) -> f64 {
+    const COS_ROUNDED_HALF_PI: f64 = 6.123233995736766e-17;
+    sqrt((1.0 - x) * (1.0 + x)).max(COS_ROUNDED_HALF_PI)
 }
 
 fn clamp_unit(x: f64) -> (f64, bool) {
@@ -204,6 +215,42 @@ mod tests {
 
     fn trig(s: &State) -> EulerTrig {
         EulerTrig::new(&attitude(s))
+    }
+
+    #[test]
+    fn the_cosine_of_the_arcsine_is_the_square_root_form() {
+        use crate::math::cos;
+        use crate::math::test_support::{lcg, ulps};
+        let mut seed = 7;
+        let mut worst = 0;
+        for i in 0..200_000 {
+            // Uniform on [-1, 1], then towards the ends, where 1 - x^2 cancels.
+            let u = lcg(&mut seed);
+            let x = if i % 2 == 0 {
+                2.0 * u - 1.0
+            } else {
+                1.0 - (-40.0 * u).exp2()
+            };
+            // Against sqrt((1 - a)(1 + a)), a = |x|, with 1 - a exact (a >= 1/2) and 1 + a as
+            // an exact sum of two doubles, to first order in the small part.
+            let a = x.abs();
+            let (one_minus, hi) = (1.0 - a, 1.0 + a);
+            let lo = (1.0 - hi) + a;
+            let exact = (one_minus * hi).sqrt() * (1.0 + 0.5 * lo / hi);
+            let c = cos_of_asin(x);
+            if a < 0.5 {
+                worst = worst.max(ulps(c, cos(asin(x))));
+            } else {
+                let rel = ((c - exact) / exact).abs();
+                assert!(rel < 3.4e-16, "x = {x}: {c} vs {exact}");
+            }
+        }
+        assert!(worst <= 2, "{worst} ulps from cos(asin(x))");
+        // At the clamped arguments the division stays finite, as with cos(asin(+-1)).
+        for x in [1.0, -1.0] {
+            assert_eq!(cos_of_asin(x), cos(asin(x)));
+            assert!((0.3 / cos_of_asin(x)).is_finite());
+        }
     }
 
     #[test]
