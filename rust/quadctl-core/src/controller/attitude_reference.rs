@@ -7,7 +7,7 @@ use super::{
     FLAG_PHI_CLAMP, FLAG_THETA_CLAMP, FLAG_THRUST_FLOOR, FLAG_THRUST_LIMIT, FLAG_TILT_LIMIT,
 };
 use crate::dynamics::EulerTrig;
-use crate::math::{asin, atan2, cos, sqrt, tan};
+use crate::math::{asin, atan2, sqrt, tan};
 use crate::params::QuadParams;
 
 /// The thrust and unfiltered attitude command of eq. (25), with the clamp flags.
