@@ -12,6 +12,7 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use quadctl_core::closed_loop::{check_envelope, Discard};
 use quadctl_core::disturbance::Disturbances;
+use quadctl_core::dynamics::{attitude, EulerTrig};
 use quadctl_core::{
     fly, AnyController, Controller, ControllerKind, Flight, Gains, RefSample, State, Trajectory,
 };
@@ -54,13 +55,18 @@ impl Loop {
         let h = self.flight.period();
         let t = self.k as f64 * h;
         let r = self.flight.trajectory.sample(t);
-        let u = self.ctrl.update(t, &self.s, &r);
+        // As `fly` does: the attitude's sines and cosines once, for the controller and the
+        // plant's first stage.
+        let trig = EulerTrig::new(&attitude(&self.s));
+        let u = self.ctrl.update_with_trig(t, &self.s, &trig, &r);
         if u.iter().any(|x| !x.is_finite()) {
             return None;
         }
         let noise = self.flight.disturbances.noise_at(self.k);
         let (force, torque) = self.flight.disturbances.at(t, &noise);
-        self.s = self.flight.plant_step(&self.s, self.k, &u, force, torque);
+        self.s = self
+            .flight
+            .plant_step_with_trig(&self.s, Some(&trig), self.k, &u, force, torque);
         self.k += 1;
         check_envelope(&self.s).map_or(Some(u), |_| None)
     }

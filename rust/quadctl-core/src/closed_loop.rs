@@ -129,12 +129,28 @@ impl Flight {
         force: Vector3<f64>,
         torque: Vector3<f64>,
     ) -> State {
+        self.plant_step_with_trig(s, None, k, u, force, torque)
+    }
+
+    /// [`plant_step`](Self::plant_step) given `trig = EulerTrig::new(attitude(s))` (or
+    /// `None`), computed once by a loop that also gives it to the controller; the same bits.
+    #[inline]
+    pub fn plant_step_with_trig(
+        &self,
+        s: &State,
+        trig: Option<&EulerTrig>,
+        k: u64,
+        u: &[f64; 4],
+        force: Vector3<f64>,
+        torque: Vector3<f64>,
+    ) -> State {
         crate::plant::rigid_body_period(
             &self.params,
             self.uncertainty,
             self.period(),
             self.substeps,
             s,
+            trig,
             k,
             u,
             force,
@@ -256,6 +272,8 @@ pub struct Sample<'a> {
     pub k: u64,
     pub t: f64,
     pub state: &'a State,
+    /// The sines and cosines of `state`'s attitude (`EulerTrig::new(attitude(state))`).
+    pub trig: &'a EulerTrig,
     /// `[xi_r, eta_r, xi_r_d, eta_r_d]`: the state's layout, with the filtered attitude references.
     pub reference: [f64; 12],
     /// `[T, tau1, tau2, tau3]` applied from this sample on.
@@ -354,6 +372,9 @@ fn fly_checked<C: Controller, R: Recorder>(
         if k.is_multiple_of(STOP_CHECK_PERIODS) && !recorder.keep_going() {
             return stopped(Status::Interrupted, k, h, t, None);
         }
+        // The sines and cosines of the attitude, once a period for the controller (with
+        // perfect sensors it sees this state), the metrics and the plant's first RK4 stage.
+        let trig = EulerTrig::new(&attitude(&x.body));
         let seen = if sensors.is_perfect() {
             x.body
         } else {
@@ -362,7 +383,11 @@ fn fly_checked<C: Controller, R: Recorder>(
         if let Err(fault) = check_inputs(t, &seen, &r) {
             return stopped(Status::Faulted, k, h, t, Some(fault));
         }
-        let u = controller.update(t, &seen, &r);
+        let u = if sensors.is_perfect() {
+            controller.update_with_trig(t, &seen, &trig, &r)
+        } else {
+            controller.update(t, &seen, &r)
+        };
         if u.iter().any(|x| !x.is_finite()) {
             return diverged(
                 k,
@@ -412,6 +437,7 @@ fn fly_checked<C: Controller, R: Recorder>(
             k,
             t,
             state: &x.body,
+            trig: &trig,
             reference: [
                 r.pos[0],
                 r.pos[1],
@@ -444,7 +470,7 @@ fn fly_checked<C: Controller, R: Recorder>(
         let (force, torque) = flight.disturbances.at(t, &noise);
         let commands = rotors.map(|r| r.commands).unwrap_or([0.0; 4]);
         previous = x.body;
-        x = plant.step(&x, k, &u, &commands, force, torque);
+        x = plant.step_with_trig(&x, Some(&trig), k, &u, &commands, force, torque);
         if let Some(v) = check_envelope(&x.body) {
             return diverged(k + 1, h, t, v);
         }

@@ -441,6 +441,7 @@ impl HeldInput {
             held: self,
             p,
             drag: None,
+            first_trig: None,
             sines: StageSines::UNSET,
         }
     }
@@ -491,7 +492,21 @@ impl StageSines {
     /// At the start `(t, eta)` of a step of `dt`; `sin t` only `with_time`.
     #[inline(always)]
     pub fn start(t: f64, dt: f64, eta: &Vector3<f64>, with_time: bool) -> Self {
-        let trig = EulerTrig::new(eta);
+        Self::start_with(t, dt, eta, &EulerTrig::new(eta), with_time)
+    }
+
+    /// [`start`](Self::start) given `trig`, which must be `EulerTrig::new(eta)` (computed once
+    /// by a caller that needs it too: the closed loop shares it with the controller and the
+    /// metrics).
+    #[inline(always)]
+    pub fn start_with(
+        t: f64,
+        dt: f64,
+        eta: &Vector3<f64>,
+        trig: &EulerTrig,
+        with_time: bool,
+    ) -> Self {
+        debug_assert_eq!(*trig, EulerTrig::new(eta));
         let (st, ct) = if with_time { sincos(t) } else { (0.0, 1.0) };
         Self {
             x: [eta[0], eta[1], eta[2], if with_time { t } else { 0.0 }],
@@ -583,6 +598,8 @@ pub struct RigidBodyRhs<'a> {
     p: &'a QuadParams,
     /// The drag and the disturbance force `D_xi` it is added to.
     drag: Option<(Drag, Vector3<f64>)>,
+    /// The attitude's sines and cosines at the first step's start, if the caller has them.
+    first_trig: Option<EulerTrig>,
     sines: StageSines,
 }
 
@@ -594,6 +611,16 @@ impl RigidBodyRhs<'_> {
     pub fn with_drag(self, drag: Option<Drag>, force: Vector3<f64>) -> Self {
         Self {
             drag: drag.map(|d| (d, force)),
+            ..self
+        }
+    }
+
+    /// With `trig = EulerTrig::new(attitude(s0))` of the state `s0` the first step starts
+    /// from, so that step does not compute it again.
+    #[inline(always)]
+    pub fn with_first_trig(self, trig: Option<&EulerTrig>) -> Self {
+        Self {
+            first_trig: trig.copied(),
             ..self
         }
     }
@@ -616,7 +643,11 @@ impl RigidBodyRhs<'_> {
 impl StagedRhs<12> for RigidBodyRhs<'_> {
     #[inline(always)]
     fn start(&mut self, t: f64, dt: f64, s: &State) -> State {
-        self.sines = StageSines::start(t, dt, &attitude(s), self.held.uncertainty);
+        let eta = attitude(s);
+        self.sines = match self.first_trig.take() {
+            Some(trig) => StageSines::start_with(t, dt, &eta, &trig, self.held.uncertainty),
+            None => StageSines::start(t, dt, &eta, self.held.uncertainty),
+        };
         self.derivative(self.sines.sin_t(), s, &self.sines.trig())
     }
 

@@ -495,7 +495,7 @@ impl MetricsRecorder {
 
 impl Recorder for MetricsRecorder {
     fn record(&mut self, s: &Sample<'_>) {
-        let w = demanded_squared_speeds_at(self.layout, &s.control, s.state, &self.params);
+        let w = demanded_squared_speeds(self.layout, &s.control, s.trig, &self.params);
         self.record_with_demand(s, &w);
     }
 }

@@ -7,10 +7,10 @@
 use core::mem::MaybeUninit;
 
 use crate::closed_loop::{Flight, Recorder, Sample};
-use crate::metrics::{demanded_squared_speeds_at, MetricsRecorder};
+use crate::metrics::MetricsRecorder;
 use crate::mixer::Layout;
 use crate::params::QuadParams;
-use crate::plant::rotors::signed_speeds;
+use crate::plant::rotors::{demanded_squared_speeds, signed_speeds};
 
 /// The recorded fields and their widths (values per sample), in the order of
 /// [`Columns`] and of [`TrajectoryRecorder`]'s vectors; `flags` is one byte per sample.
@@ -37,7 +37,7 @@ fn rotor_row(s: &Sample<'_>, params: &QuadParams) -> ([f64; 4], [f64; 4]) {
     match &s.rotors {
         Some(r) => (r.commands, r.speeds),
         None => {
-            let w = demanded_squared_speeds_at(Layout::Plus, &s.control, s.state, params);
+            let w = demanded_squared_speeds(Layout::Plus, &s.control, s.trig, params);
             let speeds = signed_speeds(&w);
             (speeds, speeds)
         }
@@ -353,7 +353,7 @@ impl Recorder for ColumnsAndMetrics<'_> {
             return;
         }
         let p = &self.samples.params;
-        let w = demanded_squared_speeds_at(Layout::Plus, &s.control, s.state, p);
+        let w = demanded_squared_speeds(Layout::Plus, &s.control, s.trig, p);
         self.metrics.record_with_demand(s, &w);
         if self.samples.keeps(s) {
             let speeds = signed_speeds(&w);

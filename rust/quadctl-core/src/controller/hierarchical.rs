@@ -136,7 +136,19 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
         self.diag = Diagnostics::default();
     }
 
-    fn update(&mut self, _t: f64, s: &State, r: &RefSample) -> [f64; 4] {
+    fn update(&mut self, t: f64, s: &State, r: &RefSample) -> [f64; 4] {
+        // The measured attitude's sines and cosines, once, for eq. (25) and for M and C.
+        self.update_with_trig(t, s, &EulerTrig::new(&attitude(s)), r)
+    }
+
+    fn update_with_trig(
+        &mut self,
+        _t: f64,
+        s: &State,
+        trig: &EulerTrig,
+        r: &RefSample,
+    ) -> [f64; 4] {
+        debug_assert_eq!(*trig, EulerTrig::new(&attitude(s)));
         let hold = self.saturation;
         // The diagnostics are written in place, every field every update (a law without a
         // network leaves f_hat and w_norm at zero).
@@ -150,8 +162,6 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
             hold.position,
             &mut self.diag,
         );
-        // The measured attitude's sines and cosines, once, for eq. (25) and for M and C.
-        let trig = EulerTrig::new(&attitude(s));
         let cmd = if self.tilt_max > 0.0 {
             let thrust_max = match &self.rotors {
                 Some(act) => 4.0 * self.params.b * act.omega_max * act.omega_max,
@@ -159,14 +169,14 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
             };
             thrust_vector(
                 &a,
-                &trig,
+                trig,
                 &self.params,
                 self.thrust_min,
                 thrust_max,
                 self.tilt_max,
             )
         } else {
-            thrust_and_attitude(&a, &trig, &self.params, self.thrust_min)
+            thrust_and_attitude(&a, trig, &self.params, self.thrust_min)
         };
         let phi = self.phi_filter.update(cmd.phi, self.h);
         let theta = self.theta_filter.update(cmd.theta, self.h);
@@ -177,13 +187,13 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
         };
         let tau = self
             .attitude
-            .torque(&att, s, &trig, &self.params, self.h, &hold.axes);
+            .torque(&att, s, trig, &self.params, self.h, &hold.axes);
         let mut u = [cmd.thrust, tau[0], tau[1], tau[2]];
         let mut flags = cmd.flags;
         let mut axes = [false; 3];
         self.diag.rotor_commands = None;
         if let Some(act) = &self.rotors {
-            let out = allocate(act, &self.params, &u, &trig);
+            let out = allocate(act, &self.params, &u, trig);
             u = out.control;
             flags |= out.flags;
             axes = out.saturated_axes;

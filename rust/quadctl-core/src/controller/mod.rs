@@ -31,7 +31,7 @@ pub use se3::{attitude_error, desired_rotation, euler_angles, Se3, Se3Command};
 
 use nalgebra::Vector3;
 
-use crate::dynamics::State;
+use crate::dynamics::{EulerTrig, State};
 use crate::error::CoreError;
 use crate::params::QuadParams;
 use crate::plant::Actuators;
@@ -93,6 +93,21 @@ pub trait Controller {
     fn reset(&mut self);
     /// One control period.
     fn update(&mut self, t: f64, state: &State, reference: &RefSample) -> [f64; 4];
+    /// [`update`](Self::update) given `trig = EulerTrig::new(attitude(state))`, for a loop that
+    /// has computed the sines and cosines of the measured attitude anyway (the closed loop
+    /// shares them with the plant and the metrics). The same bits as `update`; the default
+    /// ignores `trig`.
+    #[inline]
+    fn update_with_trig(
+        &mut self,
+        t: f64,
+        state: &State,
+        trig: &EulerTrig,
+        reference: &RefSample,
+    ) -> [f64; 4] {
+        let _ = trig;
+        self.update(t, state, reference)
+    }
     /// What the last update computed besides its output.
     fn diagnostics(&self) -> &Diagnostics;
     /// The control period `1 / rate_hz` (s) the controller was built for: every update
@@ -258,6 +273,21 @@ impl Controller for AnyController {
             AnyController::Rbfnn(c) => c.update(t, state, reference),
             AnyController::Backstepping(c) => c.update(t, state, reference),
             AnyController::Se3(c) => c.update(t, state, reference),
+        }
+    }
+
+    #[inline]
+    fn update_with_trig(
+        &mut self,
+        t: f64,
+        state: &State,
+        trig: &EulerTrig,
+        reference: &RefSample,
+    ) -> [f64; 4] {
+        match self {
+            AnyController::Rbfnn(c) => c.update_with_trig(t, state, trig, reference),
+            AnyController::Backstepping(c) => c.update_with_trig(t, state, trig, reference),
+            AnyController::Se3(c) => c.update_with_trig(t, state, trig, reference),
         }
     }
 

@@ -99,6 +99,7 @@ pub fn rigid_body_period(
     h: f64,
     substeps: usize,
     s: &State,
+    trig: Option<&EulerTrig>,
     k: u64,
     u: &[f64; 4],
     force: Vector3<f64>,
@@ -110,7 +111,8 @@ pub fn rigid_body_period(
         uncertainty,
     };
     let held = HeldInput::new(u, p, &ext);
-    rk4_substeps_staged(&mut held.rhs(p), k as f64 * h, s, h, substeps)
+    let mut f = held.rhs(p).with_first_trig(trig);
+    rk4_substeps_staged(&mut f, k as f64 * h, s, h, substeps)
 }
 
 /// The rigid body with four lagging rotors (16 states) under a [`HeldInput`] whose thrust and
@@ -123,6 +125,8 @@ struct RotorRhs<'a> {
     drag: Option<Drag>,
     /// The disturbance force `D_xi` the drag is added to.
     force: Vector3<f64>,
+    /// The attitude's sines and cosines at the first step's start, if the caller has them.
+    first_trig: Option<EulerTrig>,
     sines: StageSines,
 }
 
@@ -151,7 +155,10 @@ impl StagedRhs<16> for RotorRhs<'_> {
     #[inline(always)]
     fn start(&mut self, t: f64, dt: f64, z: &Extended) -> Extended {
         let eta = Vector3::new(z[3], z[4], z[5]);
-        self.sines = StageSines::start(t, dt, &eta, self.held.uncertainty);
+        self.sines = match self.first_trig.take() {
+            Some(trig) => StageSines::start_with(t, dt, &eta, &trig, self.held.uncertainty),
+            None => StageSines::start(t, dt, &eta, self.held.uncertainty),
+        };
         self.derivative(self.sines.sin_t(), z, &self.sines.trig())
     }
 
@@ -217,6 +224,24 @@ impl Plant {
         force: Vector3<f64>,
         torque: Vector3<f64>,
     ) -> PlantState {
+        self.step_with_trig(x, None, k, u, rotor_commands, force, torque)
+    }
+
+    /// [`step`](Self::step) given `trig = EulerTrig::new(attitude(x.body))` (or `None`), the
+    /// sines and cosines the period's first RK4 stage needs: the closed loop computes them
+    /// once for the controller, the metrics and the plant. The same bits either way.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn step_with_trig(
+        &self,
+        x: &PlantState,
+        trig: Option<&EulerTrig>,
+        k: u64,
+        u: &[f64; 4],
+        rotor_commands: &[f64; 4],
+        force: Vector3<f64>,
+        torque: Vector3<f64>,
+    ) -> PlantState {
         let p = &self.params;
         let gust = match &self.config.air.wind {
             Some(w) => w.next_gust(&x.gust, k + 1, self.h),
@@ -230,6 +255,7 @@ impl Plant {
                     self.h,
                     self.substeps,
                     &x.body,
+                    trig,
                     k,
                     u,
                     force,
@@ -255,7 +281,7 @@ impl Plant {
         };
         let held = HeldInput::new(u, p, &ext);
         let Some(a) = self.config.actuators else {
-            let mut f = held.rhs(p).with_drag(drag, force);
+            let mut f = held.rhs(p).with_drag(drag, force).with_first_trig(trig);
             return PlantState {
                 body: rk4_substeps_staged(&mut f, t, &x.body, self.h, self.substeps),
                 rotor_speeds: x.rotor_speeds,
@@ -277,7 +303,7 @@ impl Plant {
                 body_moment: Vector3::new(mx, my, mz),
                 ..held
             };
-            let mut f = held.rhs(p).with_drag(drag, force);
+            let mut f = held.rhs(p).with_drag(drag, force).with_first_trig(trig);
             return PlantState {
                 body: rk4_substeps_staged(&mut f, t, &x.body, self.h, self.substeps),
                 rotor_speeds: a.clip(&omega),
@@ -291,6 +317,7 @@ impl Plant {
             commands: rotor_commands,
             drag,
             force,
+            first_trig: trig.copied(),
             sines: StageSines::UNSET,
         };
         let z0 = Extended::from_fn(|i, _| {
