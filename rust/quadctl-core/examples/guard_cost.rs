@@ -93,7 +93,12 @@ fn main() {
         "{:14} {:>12} {:>12} {:>16} {:>16} {:>14}",
         "controller", "update min", "update med", "try_update min", "try_update med", "extra (med)"
     );
-    for kind in ControllerKind::ALL {
+    // The paper's four controllers: SE3 cannot hold Example 4.1's disturbance steps (it has no
+    // integral action), and the inputs are taken from that flight.
+    for kind in ControllerKind::ALL
+        .into_iter()
+        .filter(|&k| k != ControllerKind::Se3)
+    {
         let (c, inputs) = mid_flight(kind);
         let plain = |c: &mut AnyController, x: &Input| {
             black_box(c.update(black_box(x.t), black_box(&x.s), black_box(&x.r)));
