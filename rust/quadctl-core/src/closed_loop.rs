@@ -417,6 +417,7 @@ fn fly_checked<C: Controller, R: Recorder>(
             // computer's mixer makes them from [T, tau].
             let commands = match allocated {
                 Some(c) => a.clip(&c),
+                None if sensors.is_perfect() => a.commands(&u, &trig, &flight.params),
                 None => a.commands(&u, &EulerTrig::new(&attitude(&seen)), &flight.params),
             };
             if a.motor_tau == 0.0 || k == 0 {
