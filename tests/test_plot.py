@@ -222,3 +222,42 @@ def test_save_figures_default_prefix_is_the_scenario_name(tmp_path):
     paths = plot.save_figures(make_result(), tmp_path, dpi=60)
     assert len(paths) == 5
     assert all(p.name.startswith("t_") and p.read_bytes()[:8] == PNG_SIGNATURE for p in paths)
+
+
+def _batch(values: list[float], status: list[str]):
+    from quadctl.batch import BatchResult
+
+    return BatchResult({"index": np.arange(len(values)), "status": np.array(status), "pos_rms_total": np.array(values)})
+
+
+@pytest.mark.parametrize(
+    ("batches", "scale", "boxed"),
+    [
+        # Completed flights with positive errors: a log scale; the lost sweep's box is empty.
+        (
+            {"a": _batch([1e-3, 2e-3, 4e-3], ["completed"] * 3), "b": _batch([np.nan] * 2, ["diverged"] * 2)},
+            "log",
+            [3, 0],
+        ),
+        # Every flight lost: nothing to draw, and no log scale to fail on.
+        ({"a": _batch([np.nan] * 3, ["diverged"] * 3)}, "linear", [0]),
+        # A completed flight that does not define the metric is left out.
+        ({"a": _batch([np.nan, 1e-3, 3e-3], ["completed"] * 3)}, "log", [2]),
+        # A zero error cannot go on a log scale.
+        ({"a": _batch([0.0, 1e-3], ["completed"] * 2)}, "linear", [2]),
+    ],
+)
+def test_error_distributions_draw_what_is_defined(batches, scale, boxed, tmp_path):
+    fig = plot.error_distributions(batches, metrics=("pos_rms_total",))
+    ax = fig.axes[0]
+    assert ax.get_yscale() == scale
+    assert len(ax.get_xticklabels()) == len(boxed)
+    # The axis spans every value drawn: the finite values of the completed flights.
+    lo, hi = ax.get_ylim()
+    for (label, batch), n in zip(batches.items(), boxed, strict=True):
+        values = batch.table["pos_rms_total"][batch.table["status"] == "completed"]
+        kept = values[np.isfinite(values)]
+        assert kept.size == n, label
+        assert ((kept >= lo) & (kept <= hi)).all(), label
+    fig.savefig(tmp_path / "d.png")
+    assert (tmp_path / "d.png").read_bytes().startswith(PNG_SIGNATURE)

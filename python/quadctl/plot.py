@@ -436,7 +436,9 @@ def error_distributions(
 ) -> Figure:
     """Distributions of metrics over the flights of Monte Carlo sweeps, one box per controller
     (``batches`` maps a label to a :class:`quadctl.batch.BatchResult`); flights that did not
-    complete are left out and counted in the legend."""
+    complete are left out and counted in the legend, and so are values that are not finite (a
+    metric a flight does not define). The scale is logarithmic when every value left is
+    positive, linear otherwise (a zero error cannot be drawn on a log scale)."""
     from .metrics import METRIC_UNITS
 
     plt = _pyplot()
@@ -447,13 +449,18 @@ def error_distributions(
         for label in labels:
             table = batches[label].table  # type: ignore[attr-defined]
             ok = table["status"] == "completed"
-            data.append(table[key][ok])
+            values = np.asarray(table[key][ok], dtype=float)
+            data.append(values[np.isfinite(values)])
             ticks.append(f"{label}\n({int((~ok).sum())} failed)" if (~ok).any() else label)
         ax.boxplot(data, showfliers=True)
         ax.set_xticks(range(1, len(labels) + 1), ticks)
         base = key.removesuffix("_total")
         ax.set_ylabel(f"{key.replace('_', ' ')} [{METRIC_UNITS.get(base, METRIC_UNITS.get(key, ''))}]")
-        ax.set_yscale("log")
+        drawn = np.concatenate(data)
+        if drawn.size and (drawn > 0).all():
+            ax.set_yscale("log")
+        elif not drawn.size:
+            ax.text(0.5, 0.5, "no completed flight\ndefines this metric", transform=ax.transAxes, ha="center")
         ax.grid(True, which="both", alpha=0.3)
     n = max(len(b.table["index"]) for b in batches.values())  # type: ignore[attr-defined]
     fig.suptitle(title or f"error distributions over {n} flights")
