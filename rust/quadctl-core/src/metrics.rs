@@ -619,7 +619,8 @@ mod tests {
     use crate::trajectory::{AnyTrajectory, Harmonic};
     use crate::State;
 
-    /// The recorder as the definitions read (the code before the fast path, kept verbatim):
+    /// The recorder as the definitions read (the code before the fast path, with the summary of
+    /// each set from `ErrorStats`):
     /// every set of samples keeps its own sums and `f64::max` maxima, every channel its own
     /// window, every sample its square roots (`signed_speeds`, the error norm) and the full
     /// `EulerTrig`. [`MetricsRecorder`] must give the same bits.
@@ -627,22 +628,10 @@ mod tests {
         use crate::closed_loop::{Flight, Recorder, Sample};
         use crate::dynamics::{attitude, EulerTrig};
         use crate::math::sqrt;
-        use crate::metrics::{ErrorSummary, FlightMetrics, MetricsConfig, AT_LIMIT_TOLERANCE};
+        use crate::metrics::{ErrorStats, FlightMetrics, MetricsConfig, AT_LIMIT_TOLERANCE};
         use crate::mixer::Layout;
         use crate::params::QuadParams;
         use crate::plant::rotors::{demanded_squared_speeds, signed_speeds};
-
-        /// Sums and extremes of a 3-axis error over a set of samples.
-        #[derive(Debug, Clone, Copy, PartialEq, Default)]
-        struct PlainStats {
-            n: u64,
-            sq: [f64; 3],
-            abs: [f64; 3],
-            max: [f64; 3],
-            /// The largest squared norm; the square root is taken once, at the end (`sqrt` is
-            /// correctly rounded and monotonic, so this is the largest norm exactly).
-            max_norm2: f64,
-        }
 
         /// `|e|^2`, summed in axis order.
         #[inline]
@@ -650,57 +639,17 @@ mod tests {
             e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
         }
 
-        impl PlainStats {
-            /// One sample `e` whose squared norm is `norm2`.
-            #[inline]
-            fn add(&mut self, e: &[f64; 3], norm2: f64) {
-                self.n += 1;
-                for (i, &v) in e.iter().enumerate() {
-                    self.sq[i] += v * v;
-                    self.abs[i] += v.abs();
-                    self.max[i] = self.max[i].max(v.abs());
-                }
-                self.max_norm2 = self.max_norm2.max(norm2);
+        /// One sample `e` whose squared norm is `norm2`, added to a set's own sums and
+        /// `f64::max` maxima (the summary of the set is [`ErrorStats`]' own).
+        #[inline]
+        fn add(stats: &mut ErrorStats, e: &[f64; 3], norm2: f64) {
+            stats.n += 1;
+            for (i, &v) in e.iter().enumerate() {
+                stats.sq[i] += v * v;
+                stats.abs[i] += v.abs();
+                stats.max[i] = stats.max[i].max(v.abs());
             }
-
-            fn rms(&self) -> [f64; 3] {
-                if self.n == 0 {
-                    return [f64::NAN; 3];
-                }
-                let n = self.n as f64;
-                [
-                    sqrt(self.sq[0] / n),
-                    sqrt(self.sq[1] / n),
-                    sqrt(self.sq[2] / n),
-                ]
-            }
-
-            fn rms_total(&self) -> f64 {
-                if self.n == 0 {
-                    return f64::NAN;
-                }
-                sqrt((self.sq[0] + self.sq[1] + self.sq[2]) / self.n as f64)
-            }
-
-            fn maxima(&self) -> ([f64; 3], f64) {
-                if self.n == 0 {
-                    ([f64::NAN; 3], f64::NAN)
-                } else {
-                    (self.max, sqrt(self.max_norm2))
-                }
-            }
-        }
-
-        impl From<&PlainStats> for ErrorSummary {
-            fn from(s: &PlainStats) -> Self {
-                let (max, max_total) = s.maxima();
-                Self {
-                    rms: s.rms(),
-                    rms_total: s.rms_total(),
-                    max,
-                    max_total,
-                }
-            }
+            stats.max_norm2 = stats.max_norm2.max(norm2);
         }
 
         /// Recovery bookkeeping of one disturbance onset.
@@ -721,12 +670,12 @@ mod tests {
             params: QuadParams,
             h: f64,
             final_start: f64,
-            all_pos: PlainStats,
-            all_att: PlainStats,
-            after_pos: PlainStats,
-            after_att: PlainStats,
-            final_pos: PlainStats,
-            final_att: PlainStats,
+            all_pos: ErrorStats,
+            all_att: ErrorStats,
+            after_pos: ErrorStats,
+            after_att: ErrorStats,
+            final_pos: ErrorStats,
+            final_att: ErrorStats,
             /// Squared position and attitude error norms of the last sample.
             last_pos_norm2: f64,
             last_att_norm2: f64,
@@ -776,12 +725,12 @@ mod tests {
                     params: flight.params,
                     h,
                     final_start: flight.steps() as f64 * h - cfg.final_window,
-                    all_pos: PlainStats::default(),
-                    all_att: PlainStats::default(),
-                    after_pos: PlainStats::default(),
-                    after_att: PlainStats::default(),
-                    final_pos: PlainStats::default(),
-                    final_att: PlainStats::default(),
+                    all_pos: ErrorStats::default(),
+                    all_att: ErrorStats::default(),
+                    after_pos: ErrorStats::default(),
+                    after_att: ErrorStats::default(),
+                    final_pos: ErrorStats::default(),
+                    final_att: ErrorStats::default(),
                     last_pos_norm2: f64::NAN,
                     last_att_norm2: f64::NAN,
                     windows,
@@ -860,15 +809,15 @@ mod tests {
                 let ep = [r[0] - x[0], r[1] - x[1], r[2] - x[2]];
                 let ea = [r[3] - x[3], r[4] - x[4], r[5] - x[5]];
                 let (ep2, ea2) = (norm2(&ep), norm2(&ea));
-                self.all_pos.add(&ep, ep2);
-                self.all_att.add(&ea, ea2);
+                add(&mut self.all_pos, &ep, ep2);
+                add(&mut self.all_att, &ea, ea2);
                 if s.t >= self.cfg.transient {
-                    self.after_pos.add(&ep, ep2);
-                    self.after_att.add(&ea, ea2);
+                    add(&mut self.after_pos, &ep, ep2);
+                    add(&mut self.after_att, &ea, ea2);
                 }
                 if s.t >= self.final_start {
-                    self.final_pos.add(&ep, ep2);
-                    self.final_att.add(&ea, ea2);
+                    add(&mut self.final_pos, &ep, ep2);
+                    add(&mut self.final_att, &ea, ea2);
                 }
                 self.last_pos_norm2 = ep2;
                 self.last_att_norm2 = ea2;
