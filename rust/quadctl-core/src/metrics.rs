@@ -7,38 +7,13 @@
 //! flight that diverged before the window opened the steady-state metrics are NaN.
 
 use crate::closed_loop::{Flight, Recorder, Sample};
-use crate::dynamics::{EulerTrig, State};
-use crate::math::{sincos_lanes, sqrt};
+use crate::math::sqrt;
 use crate::mixer::Layout;
 use crate::params::QuadParams;
 use crate::plant::rotors::{demanded_squared_speeds, signed_speeds};
 
 /// A rotor command within this share of `omega_max` of a speed limit sits at that limit.
 pub const AT_LIMIT_TOLERANCE: f64 = 1e-9;
-
-/// The squared rotor speeds `u = [T, tau]` needs at the attitude of state `x`, bit for bit
-/// [`demanded_squared_speeds`] at `EulerTrig::new(attitude(x))`: `M_b = W^-T tau` involves roll
-/// and pitch only, so only their sines and cosines are computed (the same `sincos_lanes` pair
-/// `EulerTrig::new` evaluates), not the yaw's.
-#[inline]
-pub fn demanded_squared_speeds_at(
-    layout: Layout,
-    u: &[f64; 4],
-    x: &State,
-    p: &QuadParams,
-) -> [f64; 4] {
-    let ([sf, st], [cf, ct]) = sincos_lanes([x[3], x[4]]);
-    // `tau_to_body_moment` reads no yaw term.
-    let trig = EulerTrig {
-        sf,
-        cf,
-        st,
-        ct,
-        sp: f64::NAN,
-        cp: f64::NAN,
-    };
-    demanded_squared_speeds(layout, u, &trig, p)
-}
 
 /// The largest `v` with `sqrt(v) <= x`, so that for every `v >= 0` (and NaN)
 /// `v <= square_at_most(x)` is exactly `sqrt(v) <= x` (`sqrt` is correctly rounded, hence
@@ -1122,29 +1097,5 @@ mod tests {
             }
         }
         assert_eq!(SpeedThresholds::new(0.0, 0.0).squared, None);
-    }
-
-    #[test]
-    fn the_demanded_speeds_are_those_of_the_full_trig() {
-        let p = QuadParams::default();
-        let mut seed = 3;
-        let mut r = || 2.0 * crate::math::test_support::lcg(&mut seed) - 1.0;
-        for _ in 0..10_000 {
-            let mut x = State::zeros();
-            for i in 0..12 {
-                x[i] = 3.0 * r();
-            }
-            let u = [10.0 * (r() + 1.0), r(), r(), r()];
-            for layout in [Layout::Plus, Layout::X] {
-                let full = demanded_squared_speeds(
-                    layout,
-                    &u,
-                    &EulerTrig::new(&crate::dynamics::attitude(&x)),
-                    &p,
-                );
-                let fast = demanded_squared_speeds_at(layout, &u, &x, &p);
-                assert_eq!(full.map(f64::to_bits), fast.map(f64::to_bits));
-            }
-        }
     }
 }
