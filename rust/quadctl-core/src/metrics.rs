@@ -477,7 +477,7 @@ impl Recorder for MetricsRecorder {
 
 impl MetricsRecorder {
     /// [`record`](Recorder::record) with `w`, the squared rotor speeds the sample's command
-    /// needs at the vehicle's attitude (`demanded_squared_speeds_at` for this vehicle's
+    /// needs at the vehicle's attitude (`demanded_squared_speeds` at `s.trig` for this vehicle's
     /// layout), computed once by a caller that needs them too.
     #[inline]
     pub fn record_with_demand(&mut self, s: &Sample<'_>, w: &[f64; 4]) {
