@@ -133,21 +133,26 @@ impl Job {
             .map_err(|_| crate::unknown_controller(controller))?;
         let flight = convert::flight(flight)?;
         let gains = convert::gains(gains)?;
-        // The controller knows the vehicle's rotors when the plant has them (a flight computer
-        // knows its motors) and allocates to them.
-        AnyController::for_vehicle(
-            kind,
-            &flight.params,
-            flight.plant.actuators,
-            &gains,
-            flight.rate_hz,
-        )
-        .map_err(core_error)?;
-        Ok(Self {
+        let job = Self {
             flight,
             kind,
             gains,
-        })
+        };
+        // Refused here, before anything flies, if the gains do not suit the vehicle or rate.
+        job.controller().map_err(core_error)?;
+        Ok(job)
+    }
+
+    /// The job's controller, built for its vehicle and rate. It knows the vehicle's rotors when
+    /// the plant has them (a flight computer knows its motors) and allocates to them.
+    fn controller(&self) -> Result<AnyController, quadctl_core::CoreError> {
+        AnyController::for_vehicle(
+            self.kind,
+            &self.flight.params,
+            self.flight.plant.actuators,
+            &self.gains,
+            self.flight.rate_hz,
+        )
     }
 
     /// Fly it, keeping every `every`-th sample (`None`: metrics only); the flight stops early
@@ -163,14 +168,7 @@ impl Job {
         }
         let invalid = |e: quadctl_core::CoreError| Failure::Invalid(e.to_string());
         guarded("simulate", || {
-            let mut c = AnyController::for_vehicle(
-                self.kind,
-                &self.flight.params,
-                self.flight.plant.actuators,
-                &self.gains,
-                self.flight.rate_hz,
-            )
-            .map_err(invalid)?;
+            let mut c = self.controller().map_err(invalid)?;
             fly_recorded(&self.flight, &mut c, every, cfg, abort)
         })
         .map_err(Failure::Internal)?
@@ -187,14 +185,7 @@ impl Job {
     ) -> Result<(FlightOutput, usize), Failure> {
         let invalid = |e: quadctl_core::CoreError| Failure::Invalid(e.to_string());
         guarded("simulate", || {
-            let mut c = AnyController::for_vehicle(
-                self.kind,
-                &self.flight.params,
-                self.flight.plant.actuators,
-                &self.gains,
-                self.flight.rate_hz,
-            )
-            .map_err(invalid)?;
+            let mut c = self.controller().map_err(invalid)?;
             let samples = ColumnRecorder::new(&self.flight, every, cols).map_err(|e| {
                 Failure::Internal(format!("recorded arrays of the wrong shape: {e:?}"))
             })?;
