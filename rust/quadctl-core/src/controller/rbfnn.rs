@@ -6,7 +6,7 @@ use super::guard::all_finite;
 use super::hierarchical::PositionLaw;
 use super::{Diagnostics, Gains, NetworkInputs};
 use crate::dynamics::{position, velocity, State};
-use crate::math::{exp_lanes, sqrt};
+use crate::math::{exp, exp_lanes, sqrt};
 use crate::params::QuadParams;
 use crate::trajectory::RefSample;
 
@@ -31,6 +31,8 @@ pub struct RbfNetwork {
     /// (0 in the padding lane); computed once, in the order the distance would compute them.
     two_c: [f64; LANES],
     n_c2: [f64; LANES],
+    /// The factored form of eq. (18) when the centers are evenly spaced (none otherwise).
+    grid: Option<Grid>,
     /// sigma-modification `sigma` and e-modification `kappa` of the adaptive law (0: eq. 21).
     leak_sigma: f64,
     leak_emod: f64,
@@ -49,6 +51,7 @@ impl RbfNetwork {
             inputs: INPUTS,
             two_c: [0.0; LANES],
             n_c2: [0.0; LANES],
+            grid: None,
             leak_sigma: 0.0,
             leak_emod: 0.0,
             w_max: 0.0,
@@ -64,6 +67,7 @@ impl RbfNetwork {
             self.two_c[j] = 2.0 * c;
             self.n_c2[j] = n * c * c;
         }
+        self.grid = Grid::of(&self.centers, n, self.inv_sigma2);
         self
     }
 
@@ -95,6 +99,12 @@ impl RbfNetwork {
         }
         let sum = (sum[0] + sum[1]) + (sum[2] + sum[3]);
         let sum_sq = (sum_sq[0] + sum_sq[1]) + (sum_sq[2] + sum_sq[3]);
+        if let Some(p) = self
+            .grid
+            .and_then(|g| g.basis(sum, sum_sq, self.inv_sigma2))
+        {
+            return p;
+        }
         // All nodes' exponentials at once: the lanes of one vectorised exp.
         let mut exponents = [0.0; LANES];
         for ((e, two_c), n_c2) in exponents.iter_mut().zip(self.two_c).zip(self.n_c2) {
@@ -231,6 +241,83 @@ impl RbfNetwork {
     /// `f_hat = W^T p` and `||W||_F` without adapting (the anti-windup hold).
     pub fn hold(&self, p: &SVector<f64, NODES>) -> (Vector3<f64>, f64) {
         (self.output(p), self.weights.norm())
+    }
+}
+
+/// Eq. (18) factored for evenly spaced centers `c_j = c_0 + j d`: the exponent
+/// `-(S2 - 2 c_j S1 + n c_j^2) / sigma^2` (`S1 = sum X_i`, `S2 = sum X_i^2`) is
+/// `a + j b + C_j` with `a = (2 c_0 S1 - S2) / sigma^2`, `b = 2 d S1 / sigma^2` and the
+/// constant `C_j = -n c_j^2 / sigma^2`, so `p_j = e^a (e^b)^j e^(C_j)`: two exponentials a
+/// period instead of one a node, the powers of `e^b` by products, `e^(C_j)` computed once.
+///
+/// The products are exact to rounding only while every factor is a normal number: the form is
+/// taken when `|a| <= 300` and `|b| <= 50` (then `e^a (e^b)^j` lies within `e^(+-650)` for the eight lanes) and
+/// was built only if every `C_j >= -100`, so that `p_j >= e^-700` stays normal; otherwise
+/// [`RbfNetwork::basis_lanes`] evaluates the seven exponentials. Its rounding differs from
+/// theirs by a few ulps, as much as the rounding of the expanded distance that both start
+/// from (`|a| 2^-53` relative; the unit tests hold it to the distance form).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Grid {
+    /// `2 c_0` and `2 d`.
+    two_c0: f64,
+    two_d: f64,
+    /// `e^(C_j)` per lane (0 in the padding lane, so that `p` is 0 there).
+    scale: [f64; LANES],
+}
+
+/// Largest `|a|` and `|b|` of the factored form, and smallest `C_j`.
+const GRID_A: f64 = 300.0;
+const GRID_B: f64 = 50.0;
+const GRID_C: f64 = -100.0;
+
+impl Grid {
+    /// The factored form for these centers (`n` inputs, `1 / sigma^2`), if they are evenly
+    /// spaced (`c_0 + j d` equals `c_j` exactly, `d != 0`) and every `C_j >= -100`.
+    fn of(centers: &[f64; NODES], n: f64, inv_sigma2: f64) -> Option<Self> {
+        let (c0, d) = (
+            centers[0],
+            (centers[NODES - 1] - centers[0]) / (NODES - 1) as f64,
+        );
+        let even = d != 0.0
+            && centers
+                .iter()
+                .enumerate()
+                .all(|(j, &c)| c0 + j as f64 * d == c);
+        let mut scale = [0.0; LANES];
+        for (s, &c) in scale.iter_mut().zip(centers) {
+            let exponent = -(n * c * c) * inv_sigma2;
+            if exponent.is_nan() || exponent < GRID_C {
+                return None;
+            }
+            *s = exp(exponent);
+        }
+        even.then_some(Self {
+            two_c0: 2.0 * c0,
+            two_d: 2.0 * d,
+            scale,
+        })
+    }
+
+    /// The basis from the sums `S1`, `S2`, or `None` outside the range of the factored form.
+    #[inline(always)]
+    fn basis(&self, sum: f64, sum_sq: f64, inv_sigma2: f64) -> Option<[f64; LANES]> {
+        let a = (self.two_c0 * sum - sum_sq) * inv_sigma2;
+        let b = self.two_d * sum * inv_sigma2;
+        // Written so that NaN sums take the general path too.
+        if !(a.abs() <= GRID_A && b.abs() <= GRID_B) {
+            return None;
+        }
+        let [ea, r] = exp_lanes([a, b]);
+        // e^a r^j, j = 0..7, in three rounds of products.
+        let r2 = r * r;
+        let r4 = r2 * r2;
+        let low = [ea, ea * r, ea * r2, (ea * r) * r2];
+        let mut p = [0.0; LANES];
+        for j in 0..4 {
+            p[j] = low[j] * self.scale[j];
+            p[4 + j] = (low[j] * r4) * self.scale[4 + j];
+        }
+        Some(p)
     }
 }
 
@@ -392,11 +479,13 @@ mod tests {
 
     #[test]
     fn basis_in_lanes_is_bit_identical_to_the_loop() {
-        let centers = [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5];
-        let paper = RbfNetwork::new(centers, 5.0, 100.0);
+        // Uneven centers (and even ones whose factored form is refused): the seven
+        // exponentials of the expanded distance, bit for bit.
         let uneven = RbfNetwork::new([-2.0, -0.3, 0.1, 0.7, 1.1, 2.5, 4.0], 1.7, 1.0);
+        let narrow = RbfNetwork::new([-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5], 0.4, 1.0);
+        assert!(uneven.grid.is_none() && narrow.grid.is_none());
         let mut seed = 3u64;
-        for net in [paper, paper.origin_free(), uneven, uneven.origin_free()] {
+        for net in [uneven, uneven.origin_free(), narrow, narrow.origin_free()] {
             for k in 0..2000 {
                 let mut x = random_inputs(&mut seed, [0.01, 1.0, 6.0, 40.0][k % 4]);
                 if k % 7 == 0 {
@@ -409,6 +498,87 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// `exp(-sum_i (X_i - c)^2 / sigma^2)` with the distance summed term by term.
+    fn basis_by_distance(net: &RbfNetwork, x: &SVector<f64, INPUTS>) -> [f64; NODES] {
+        net.centers.map(|c| {
+            let d2: f64 = x.as_slice()[..net.inputs]
+                .iter()
+                .map(|xi| (xi - c) * (xi - c))
+                .sum();
+            crate::math::exp(-d2 * net.inv_sigma2)
+        })
+    }
+
+    #[test]
+    fn factored_basis_is_the_distance_form_to_rounding() {
+        // Evenly spaced centers take the factored form while it is in range: within a few
+        // ulps of the seven exponentials, and no further from the distance form than they
+        // are (both round the expanded distance, an error of about 2^-53 times the size of
+        // the exponents).
+        let paper = RbfNetwork::new([-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5], 5.0, 100.0);
+        let shifted = RbfNetwork::new([0.25, 1.0, 1.75, 2.5, 3.25, 4.0, 4.75], 2.0, 1.0);
+        assert!(paper.grid.is_some() && shifted.grid.is_some());
+        let (mut seed, mut taken, mut worst_ulps) = (5u64, 0, 0.0f64);
+        for net in [paper, paper.origin_free(), shifted, shifted.origin_free()] {
+            let grid = net.grid.expect("evenly spaced");
+            for k in 0..20_000 {
+                let x = random_inputs(&mut seed, [0.01, 0.3, 1.0, 3.0, 8.0][k % 5]);
+                let got = net.basis(&x);
+                let direct = basis_as_written(&net, &x);
+                let distance = basis_by_distance(&net, &x);
+                let (s1, s2) = (x.iter().take(net.inputs).sum::<f64>(), x.norm_squared());
+                let in_range = grid.basis(s1, s2, net.inv_sigma2).is_some();
+                taken += in_range as usize;
+                for j in 0..NODES {
+                    if !in_range {
+                        assert_eq!(got[j].to_bits(), direct[j].to_bits());
+                        continue;
+                    }
+                    // The rounding of an exponential's argument is relative to its size:
+                    // the factors' arguments sum to at most this.
+                    let a = ((net.two_c[0] * s1 - s2) * net.inv_sigma2).abs()
+                        + (j as f64 * (net.two_c[1] - net.two_c[0]) * s1 * net.inv_sigma2).abs()
+                        + net.n_c2[j] * net.inv_sigma2;
+                    let ulp = f64::EPSILON * distance[j];
+                    let (e_got, e_direct) = (
+                        (got[j] - distance[j]).abs(),
+                        (direct[j] - distance[j]).abs(),
+                    );
+                    worst_ulps = worst_ulps.max((got[j] - direct[j]).abs() / ulp / (1.0 + a));
+                    assert!(
+                        e_got <= e_direct + 8.0 * (1.0 + a) * ulp,
+                        "node {j} of {x:?}: {e_got:e} vs {e_direct:e}"
+                    );
+                }
+            }
+        }
+        // Most inputs of these scales are in range, and the two forms differ by ulps.
+        assert!(taken > 60_000, "{taken}");
+        assert!(worst_ulps < 8.0, "{worst_ulps}");
+    }
+
+    #[test]
+    fn factored_basis_hands_extreme_inputs_to_the_exponentials() {
+        let paper = RbfNetwork::new([-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5], 5.0, 100.0);
+        let grid = paper.grid.expect("evenly spaced");
+        for value in [60.0, -60.0, 1e3, f64::INFINITY, f64::NAN] {
+            let x = SVector::<f64, INPUTS>::repeat(value);
+            let (s1, s2) = (x.sum(), x.norm_squared());
+            assert!(grid.basis(s1, s2, paper.inv_sigma2).is_none(), "{value}");
+            let (got, direct) = (paper.basis(&x), basis_as_written(&paper, &x));
+            for j in 0..NODES {
+                assert_eq!(got[j].to_bits(), direct[j].to_bits(), "{value}, node {j}");
+            }
+        }
+        // Centers too far out for a normal e^(C_j), and duplicated ones, have no grid.
+        assert!(
+            RbfNetwork::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0], 1.0, 1.0)
+                .grid
+                .is_none()
+        );
+        assert!(RbfNetwork::new([0.0; NODES], 5.0, 1.0).grid.is_none());
     }
 
     #[test]
