@@ -10,7 +10,8 @@
    page faults per flight, against the pure-Python reference (`backend="reference"`), and
    their ratio.
 2. One `quadctl.Controller.update` called from Python with numpy float64 inputs, per call,
-   next to a bare no-op Python call.
+   returning a new array and writing into `out=` (alternated), next to a bare no-op Python
+   call.
 3. A batch of paper-4.1 flights, metrics only, with `quadctl.batch.simulate(..., workers=1)`
    and with all cores: throughput (flights/s and control periods/s per core) and the speed-up.
 4. A controller written in Python in the core's loop (docs/own-controller.md): the time per
@@ -134,12 +135,17 @@ def bench_update(quick: bool) -> None:
     env: dict[str, object] = {"t": t, "state": state, "setpoint": setpoint}
     for name in ("rbfnn-intsmc", "bs-nlhinf"):
         c = quadctl.Controller(name, rate_hz=s.rate_hz)
-        env["update"] = c.update
-        times = []
+        env.update(update=c.update, u=np.zeros(4))
+        times, into = [], []
         for _ in range(repeats):
-            c.reset()  # the integrators and weights restart, so no repeat drifts far
+            # The integrators and weights restart, so no repeat drifts far; a new array and
+            # out= alternate, so that both see the same machine.
+            c.reset()
             times += per_call("update(t, state, setpoint)", env, number, 1)
+            c.reset()
+            into += per_call("update(t, state, setpoint, out=u)", env, number, 1)
         show(f"Controller({name!r}).update", times, 1e6, "us/call")
+        show("  the same, written into out=", into, 1e6, "us/call")
     c = quadctl.Controller("rbfnn-intsmc", rate_hz=s.rate_hz)
     env.update(update=c.update, state_list=state.tolist(), setpoint_list=setpoint.tolist())
     show(

@@ -83,6 +83,46 @@ def test_every_kind_of_input_array_gives_the_same_bits():
         c.update(0.0, rows[0][1], np.zeros(13))
 
 
+def test_out_receives_the_output_in_place():
+    """``out=`` gets the bits a new array would (exact arrays, strided views, subclasses),
+    is returned itself, and a wrong ``out`` is refused before the update runs."""
+    flight = quadctl.simulate(SHORT)
+    rows = list(zip(flight.t[:300], flight.state[:300], flight.setpoints[:300], strict=True))
+    wide = np.zeros(8)
+    targets = [np.zeros(4), wide[::2], np.zeros(4).view(_Tagged), np.zeros(4, dtype=">f8")]
+    for out in targets:
+        c = quadctl.Controller("rbfnn-intsmc", params=SHORT.params, gains=SHORT.gains, rate_hz=SHORT.rate_hz)
+        for k, (t, s, sp) in enumerate(rows):
+            got = c.update(t, s, sp, out=out)
+            assert got is out
+            np.testing.assert_array_equal(out, flight.control[k])
+    assert np.all(wide[1::2] == 0.0), "a strided out is written only where it views"
+
+    c, twin = quadctl.Controller(), quadctl.Controller()
+    t, s, sp = rows[0]
+    read_only = np.zeros(4)
+    read_only.flags.writeable = False
+    for bad, named in [
+        (np.zeros(5), r"float64 numpy array of 4 values, got a ndarray of float64 \(5,\)$"),
+        (np.zeros(4, dtype=np.float32), "got a ndarray of float32"),
+        (np.zeros((2, 2)), r"\(2, 2\)"),
+        (read_only, "got a read-only ndarray"),
+        ([0.0] * 4, "got list$"),
+    ]:
+        refused = r"Controller.update\(out=...\) must be a writeable .*" + named
+        with pytest.raises(quadctl.ParameterError, match=refused):
+            c.update(t, s, sp, out=bad)
+    # Refused before the update ran: the controller is where its twin is.
+    np.testing.assert_array_equal(c.update(t, s, sp), twin.update(t, s, sp))
+    # A refused update leaves out as it was.
+    out = np.full(4, 7.0)
+    bad_state = np.array(s)
+    bad_state[0] = np.nan
+    with pytest.raises(quadctl.ParameterError, match="state\\[0\\]"):
+        c.update(rows[1][0], bad_state, rows[1][2], out=out)
+    np.testing.assert_array_equal(out, np.full(4, 7.0))
+
+
 def test_sample_reference_matches_the_reference_implementation():
     from quadctl.reference import sample_trajectory
 

@@ -77,7 +77,13 @@ class Controller:
         self, name: str, params: _Config, gains: _Config, rate_hz: float, actuators: _Config | None = None
     ) -> None: ...
     def update(
-        self, t: float, state: _Vec, setpoint: _Vec | None = None, *, reference: _Vec | None = None
+        self,
+        t: float,
+        state: _Vec,
+        setpoint: _Vec | None = None,
+        *,
+        reference: _Vec | None = None,
+        out: npt.NDArray[np.float64] | None = None,
     ) -> npt.NDArray[np.float64]: ...
     def reset(self) -> None: ...
     def diagnostics(self) -> dict[str, Any]: ...

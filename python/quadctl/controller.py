@@ -32,7 +32,10 @@ class Controller:
     :class:`~quadctl.ParameterError` (a ``ValueError``) naming it, e.g. ``"state[3] (phi) is
     nan"``, and so does an update that would return a non-finite output or leave a non-finite
     weight, integral or filter state; either way the controller is left exactly as it was, so
-    skipping a bad sample is safe. ``reference=`` is the deprecated old name of ``setpoint=``.
+    skipping a bad sample is safe. ``update(t, state, setpoint, out=u)`` writes the output into
+    ``u`` (a writeable float64 array of 4) and returns it instead of a new array: a loop that
+    allocates nothing per period (a refused update leaves ``u`` as it was; a wrong ``u`` is
+    refused before the update runs). ``reference=`` is the deprecated old name of ``setpoint=``.
     ``reset()`` returns it to its initial state; ``diagnostics()`` reports the last accepted
     update.
 

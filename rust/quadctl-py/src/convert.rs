@@ -4,7 +4,8 @@
 
 use nalgebra::Vector3;
 use numpy::{
-    npyffi, Element, PyArray1, PyArrayDescrMethods, PyArrayMethods, PyUntypedArrayMethods,
+    npyffi, Element, PyArray1, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray,
+    PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -71,6 +72,102 @@ fn float64_vector<const N: usize>(obj: &Bound<'_, PyAny>) -> Option<[f64; N]> {
             *v = (a.data.offset(i as isize * stride) as *const f64).read_unaligned();
         }
         Some(out)
+    }
+}
+
+/// Where `Controller.update(out=...)` writes its output: checked before the update runs, so
+/// that a wrong `out` is refused with the controller untouched, written after it.
+pub enum OutArray<'py> {
+    /// Exactly a `numpy.ndarray` of shape `(N,)`, numpy's native float64, writeable: its data
+    /// pointer and stride (the per-update fast path, the counterpart of [`float64_vector`]).
+    Native { data: *mut u8, stride: isize },
+    /// Another writeable 1-D float64 array of `N` values (a subclass, a strided view, another
+    /// byte order), written by numpy's own assignment `out[...] = values`.
+    General(Bound<'py, PyAny>),
+}
+
+impl<'py> OutArray<'py> {
+    /// `out` as an array that `N` values can be written to, or a `ParameterError` naming
+    /// `field` and what it must be.
+    pub fn of<const N: usize>(out: &Bound<'py, PyAny>, field: &str) -> PyResult<Self> {
+        let (array_type, float64) = float64_array_type(out.py());
+        let ptr = out.as_ptr();
+        // SAFETY: as in `float64_vector`: the fields are read as a `PyArrayObject` only once
+        // the type is exactly numpy's array type.
+        unsafe {
+            if pyo3::ffi::Py_TYPE(ptr) as usize == array_type {
+                let a = &(*(ptr as *const npyffi::PyArrayObject)).fields;
+                if a.nd == 1
+                    && a.descr as usize == float64
+                    && *a.dimensions == N as npyffi::npy_intp
+                    && a.flags & npyffi::flags::NPY_ARRAY_WRITEABLE != 0
+                {
+                    return Ok(Self::Native {
+                        data: a.data as *mut u8,
+                        stride: *a.strides,
+                    });
+                }
+            }
+        }
+        let wrong = || {
+            parameter_error(format!(
+                "{field} must be a writeable float64 numpy array of {N} values, got {}",
+                describe_array(out)
+            ))
+        };
+        let arr = out.cast::<PyUntypedArray>().map_err(|_| wrong())?;
+        let dtype = arr.dtype();
+        let float64 = dtype.kind() == b'f' && dtype.itemsize() == 8;
+        // SAFETY: a live numpy array's flags.
+        let writeable =
+            unsafe { (*arr.as_array_ptr()).fields.flags } & npyffi::flags::NPY_ARRAY_WRITEABLE != 0;
+        if !float64 || arr.shape() != [N] || !writeable {
+            return Err(wrong());
+        }
+        Ok(Self::General(arr.clone().into_any()))
+    }
+
+    /// Write `values`. Call it with the GIL held since [`of`](Self::of) and no Python code run
+    /// in between, so that the array is still the one checked.
+    pub fn write<const N: usize>(self, values: &[f64; N]) -> PyResult<()> {
+        match self {
+            // SAFETY: `of` found an array of N elements with this data pointer and stride,
+            // writeable; nothing could resize or free it since (the caller holds a reference
+            // and runs no Python code).
+            Self::Native { data, stride } => unsafe {
+                for (i, v) in values.iter().enumerate() {
+                    (data.offset(i as isize * stride) as *mut f64).write_unaligned(*v);
+                }
+                Ok(())
+            },
+            Self::General(arr) => {
+                let py = arr.py();
+                arr.set_item(py.Ellipsis(), float64_array(py, values)?)
+            }
+        }
+    }
+}
+
+/// What an object that is not the expected array is, for a message: its type, and for a numpy
+/// array its dtype and shape.
+fn describe_array(obj: &Bound<'_, PyAny>) -> String {
+    let name = type_name(obj);
+    let dtype = obj
+        .getattr("dtype")
+        .and_then(|d| d.str())
+        .map(|d| d.to_string());
+    let shape = obj
+        .getattr("shape")
+        .and_then(|d| d.str())
+        .map(|d| d.to_string());
+    let writeable = obj
+        .getattr("flags")
+        .and_then(|f| f.getattr("writeable"))
+        .and_then(|w| w.extract::<bool>());
+    match (dtype, shape, writeable) {
+        (Ok(dtype), Ok(shape), Ok(false)) => format!("a read-only {name} of {dtype} {shape}"),
+        (Ok(dtype), Ok(shape), _) => format!("a {name} of {dtype} {shape}"),
+        _ => name,
     }
 }
 

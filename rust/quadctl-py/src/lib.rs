@@ -273,8 +273,10 @@ impl PyController {
     /// `[xi_r, xi_r_d, xi_r_dd, psi_r, psi_r_d, psi_r_dd]`) to `[T, tau1, tau2, tau3]`. A
     /// non-finite input, or an update that would give a non-finite output or internal state,
     /// raises `ParameterError` and leaves the controller unchanged. `reference=` is the old
-    /// name of `setpoint=` (deprecated).
-    #[pyo3(signature = (t, state, setpoint=None, *, reference=None))]
+    /// name of `setpoint=` (deprecated). With `out=` (a writeable float64 array of 4) the
+    /// output is written into `out`, which is returned, instead of into a new array; a refused
+    /// update leaves `out` as it was.
+    #[pyo3(signature = (t, state, setpoint=None, *, reference=None, out=None))]
     fn update<'py>(
         &mut self,
         py: Python<'py>,
@@ -282,7 +284,8 @@ impl PyController {
         state: &Bound<'py, PyAny>,
         setpoint: Option<&Bound<'py, PyAny>>,
         reference: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let setpoint = match (setpoint, reference) {
             (Some(sp), None) => sp,
             (None, Some(r)) => {
@@ -306,13 +309,22 @@ impl PyController {
         };
         let s = State::from_column_slice(&fixed::<12>(state, "state")?);
         let r = RefSample::from_array(&fixed::<12>(setpoint, "setpoint")?);
+        let out = out
+            .map(|o| convert::OutArray::of::<4>(o, "Controller.update(out=...)").map(|a| (o, a)))
+            .transpose()?;
         let inner = &mut self.inner;
         let u = guarded("Controller.update", || inner.try_update(t, &s, &r))
             .map_err(internal_error)?
             .map_err(|fault| {
                 parameter_error(format!("Controller.update: {}", fault_message(&fault)))
             })?;
-        convert::float64_array(py, &u)
+        match out {
+            Some((out, target)) => {
+                target.write(&u)?;
+                Ok(out.clone())
+            }
+            None => Ok(convert::float64_array(py, &u)?.into_any()),
+        }
     }
 
     fn reset(&mut self) {
