@@ -129,3 +129,30 @@ def test_batches_and_sweeps_are_checked_before_they_fly(monkeypatch):
         quadctl.simulate(s.replace(duration=400.0), backend="reference")
     # Metrics only records nothing: never refused.
     assert len(batch.simulate([s] * 2, record="metrics")) == 2
+
+
+def test_a_reading_serves_small_recordings_for_a_second(monkeypatch):
+    """Reading the limits costs about ten files: a loop of small recorded flights reads them
+    once a second; a recording of more than an eighth of the last reading, or a changed reader,
+    reads them again."""
+    reads = []
+
+    def reader():
+        reads.append(1)
+        return 80_000_000, "MemAvailable"
+
+    monkeypatch.setattr(memory, "available_memory", reader)
+    monkeypatch.setattr(memory, "_recent", None)
+    s = quadctl.scenario("paper-4.1").replace(duration=1.0, disturbances=quadctl.Disturbances())
+    for _ in range(20):
+        quadctl.simulate(s)  # 0.42 MB each
+    assert len(reads) == 1
+    big = s.replace(duration=40.0)  # 16.7 MB: more than an eighth of 80 MB, so read again
+    quadctl.simulate(big)
+    assert len(reads) == 2
+    with pytest.raises(quadctl.ParameterError, match="would record 167 MB"):
+        quadctl.simulate(big.replace(duration=400.0))
+    assert len(reads) == 3
+    monkeypatch.setattr(memory, "_RECENT_SECONDS", 0.0)
+    quadctl.simulate(s)
+    assert len(reads) == 4

@@ -14,12 +14,14 @@ What "can still allocate" means (:func:`available_memory`): the smallest of
   less its working set (usage less the inactive file cache, which the kernel reclaims first).
 
 A source that cannot be read (another operating system, no limit set) is left out; when none
-can be read, nothing is refused.
+can be read, nothing is refused. A reading serves the checks of the next second for recordings
+of at most an eighth of it (a loop of short recorded flights does not read ten files a flight).
 """
 
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -167,7 +169,10 @@ def check_recording(
     if every is None:
         return
     needed = bytes_for(every)
+    if _fits_recent_reading(needed):
+        return
     available, source = available_memory()
+    _remember(available)
     if available is None or needed <= available:
         return
     if hint is None:
@@ -175,6 +180,33 @@ def check_recording(
     raise ParameterError(
         f"{what} would record {format_bytes(needed)} of arrays, more than the {format_bytes(available)} "
         f"this process can still allocate ({source}); use {hint}"
+    )
+
+
+# The last reading of `available_memory` and when it was taken: reading it means about ten
+# files of /proc and /sys (0.2 ms), as much as a 0.5 s flight takes to fly, so a loop of short
+# recorded flights reuses a reading for a second while a recording needs at most an eighth of it.
+_RECENT_SECONDS = 1.0
+_RECENT_SHARE = 8
+_recent: tuple[Callable[[], tuple[int | None, str]], float, int | None] | None = None
+
+
+def _remember(available: int | None) -> None:
+    global _recent
+    _recent = (available_memory, time.monotonic(), available)
+
+
+def _fits_recent_reading(needed: int) -> bool:
+    """Whether a reading of the last second (by the same ``available_memory``) leaves room for
+    ``needed`` bytes eight times over."""
+    if _recent is None:
+        return False
+    reader, when, available = _recent
+    return (
+        reader is available_memory
+        and available is not None
+        and time.monotonic() - when < _RECENT_SECONDS
+        and needed * _RECENT_SHARE <= available
     )
 
 
