@@ -9,6 +9,11 @@ recording, the same with metrics only, 20,000 ``Controller("rbfnn-intsmc").updat
 batch of 8 metrics-only flights on one worker. The median of the ratios of each pair cancels load
 that changes on a scale of seconds, which on a machine shared with other builds moves single
 timings by 10-30 %.
+
+Each build runs in ``WORKERS`` processes (4), pair ``i`` in process ``i % WORKERS`` of each: one
+process can be up to 30 % faster or slower than another of the same build for its whole life (the
+addresses its memory got: one build against itself in single processes gave an update ratio of
+0.76), so a figure is a median over several.
 """
 
 from __future__ import annotations
@@ -48,6 +53,9 @@ for line in sys.stdin:
     print(time.perf_counter() - start, flush=True)
 """
 
+WORKERS = 4
+"""Worker processes per build."""
+
 CASES = [
     ("paper-4.1 flight, full recording + metrics", "full", 1e3, "ms"),
     ("paper-4.1 flight, metrics only", "metrics", 1e3, "ms"),
@@ -62,28 +70,35 @@ def main() -> None:
     pairs = int(sys.argv[3]) if len(sys.argv) > 3 else 20
     names = ("before", "after")
     workers = {
-        name: subprocess.Popen([python, "-c", WORKER], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        name: [
+            subprocess.Popen([python, "-c", WORKER], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+            for _ in range(WORKERS)
+        ]
         for name, python in zip(names, sys.argv[1:3], strict=True)
     }
 
-    def run(name: str, what: str) -> float:
-        w = workers[name]
+    def run(name: str, what: str, i: int) -> float:
+        w = workers[name][i % WORKERS]
         w.stdin.write(what + "\n")
         w.stdin.flush()
         return float(w.stdout.readline())
 
-    print(f"{pairs} pairs per figure, ABBA order; medians, and the median of the paired after/before ratios")
+    print(
+        f"{pairs} pairs per figure, ABBA order, {WORKERS} processes per build; medians, and the median of the"
+        " paired after/before ratios"
+    )
     for label, what, scale, unit in CASES:
         times: dict[str, list[float]] = {name: [] for name in names}
         for i in range(pairs):
             for name in names if i % 2 == 0 else names[::-1]:
-                times[name].append(run(name, what))
+                times[name].append(run(name, what, i))
         ratio = statistics.median(a / b for b, a in zip(times["before"], times["after"], strict=True))
         before, after = (statistics.median(times[n]) * scale for n in names)
         print(f"  {label:<46} before {before:9.3f} {unit:<3} after {after:9.3f} {unit:<3} after/before {ratio:.3f}")
-    for w in workers.values():
-        w.stdin.close()
-        w.wait()
+    for ws in workers.values():
+        for w in ws:
+            w.stdin.close()
+            w.wait()
 
 
 if __name__ == "__main__":
