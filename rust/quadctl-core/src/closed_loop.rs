@@ -3,6 +3,8 @@
 //! RK4 sub-steps; every sample goes to a [`Recorder`], and a flight that leaves the envelope
 //! stops with its data up to then.
 
+use core::ops::ControlFlow;
+
 use nalgebra::Vector3;
 
 use crate::controller::guard::check_inputs;
@@ -12,8 +14,8 @@ use crate::dynamics::{attitude, EulerTrig, State};
 use crate::error::{finite, positive, CoreError};
 use crate::math::round;
 use crate::params::QuadParams;
-use crate::plant::{Plant, PlantConfig, PlantState};
-use crate::trajectory::{AnyTrajectory, Trajectory};
+use crate::plant::{Actuators, Plant, PlantConfig, PlantState, Sensors, StepInput};
+use crate::trajectory::{AnyTrajectory, RefSample, Trajectory};
 
 /// Most control periods one flight may have (1e8: over a day at 1 kHz).
 pub const MAX_STEPS: u64 = 100_000_000;
@@ -340,56 +342,251 @@ pub fn fly<C: Controller, R: Recorder>(
     controller: &mut C,
     recorder: &mut R,
 ) -> Result<Outcome, CoreError> {
-    let flight = &flight.validate()?;
-    let h = flight.period();
-    if controller.period() != h {
+    let flight = checked(flight, controller)?;
+    Ok(InFlight::new(&flight, controller, recorder).finish())
+}
+
+/// Two flights on one thread, each with its own controller and recorder: the outcomes, and the
+/// samples each recorder receives, of `fly(a)` and `fly(b)` bit for bit (each flight's
+/// arithmetic and its order are those of `fly`), with the two advanced period by period side
+/// by side, so that the processor overlaps their long dependency chains: the control of `a`
+/// with that of `b`, and on the paper's ideal plant the RK4 stages of the two
+/// ([`Plant::step_pair`]). Once one ends, the other flies on alone. What the batch runs on each
+/// worker thread (docs/performance.md).
+pub fn fly_pair<C: Controller, RA: Recorder, RB: Recorder>(
+    (flight_a, controller_a, recorder_a): (&Flight, &mut C, &mut RA),
+    (flight_b, controller_b, recorder_b): (&Flight, &mut C, &mut RB),
+) -> (Result<Outcome, CoreError>, Result<Outcome, CoreError>) {
+    let (fa, fb) = (
+        checked(flight_a, controller_a),
+        checked(flight_b, controller_b),
+    );
+    let (fa, fb) = match (fa, fb) {
+        (Ok(fa), Ok(fb)) => (fa, fb),
+        (a, b) => {
+            return (
+                a.map(|f| InFlight::new(&f, controller_a, recorder_a).finish()),
+                b.map(|f| InFlight::new(&f, controller_b, recorder_b).finish()),
+            )
+        }
+    };
+    let mut a = InFlight::new(&fa, controller_a, recorder_a);
+    let mut b = InFlight::new(&fb, controller_b, recorder_b);
+    let paired = a.sensors.is_perfect() && b.sensors.is_perfect();
+    loop {
+        let (ca, cb) = match (a.prepare(), b.prepare()) {
+            (ControlFlow::Continue(()), ControlFlow::Continue(())) => {
+                let (ua, ub) = if paired {
+                    let (ta, tb) = (a.k as f64 * a.h, b.k as f64 * b.h);
+                    a.controller.update_pair_with_trig(
+                        (ta, &a.seen, &a.input.trig, &a.r),
+                        b.controller,
+                        (tb, &b.seen, &b.input.trig, &b.r),
+                    )
+                } else {
+                    (a.update(), b.update())
+                };
+                (a.conclude(ua), b.conclude(ub))
+            }
+            (ControlFlow::Break(oa), ControlFlow::Continue(())) => {
+                let u = b.update();
+                return (Ok(oa), Ok(b.finish_after(u)));
+            }
+            (ControlFlow::Continue(()), ControlFlow::Break(ob)) => {
+                let u = a.update();
+                return (Ok(a.finish_after(u)), Ok(ob));
+            }
+            (ControlFlow::Break(oa), ControlFlow::Break(ob)) => return (Ok(oa), Ok(ob)),
+        };
+        match (ca, cb) {
+            (ControlFlow::Continue(()), ControlFlow::Continue(())) => {
+                let (xa, xb) = Plant::step_pair(&a.plant, &a.x, &a.input, &b.plant, &b.x, &b.input);
+                match (a.advance(xa), b.advance(xb)) {
+                    (ControlFlow::Continue(()), ControlFlow::Continue(())) => {}
+                    (ControlFlow::Break(oa), ControlFlow::Continue(())) => {
+                        return (Ok(oa), Ok(b.finish()))
+                    }
+                    (ControlFlow::Continue(()), ControlFlow::Break(ob)) => {
+                        return (Ok(a.finish()), Ok(ob))
+                    }
+                    (ControlFlow::Break(oa), ControlFlow::Break(ob)) => return (Ok(oa), Ok(ob)),
+                }
+            }
+            (ControlFlow::Break(oa), ControlFlow::Continue(())) => {
+                return (Ok(oa), Ok(b.finish_from_step()))
+            }
+            (ControlFlow::Continue(()), ControlFlow::Break(ob)) => {
+                return (Ok(a.finish_from_step()), Ok(ob))
+            }
+            (ControlFlow::Break(oa), ControlFlow::Break(ob)) => return (Ok(oa), Ok(ob)),
+        }
+    }
+}
+
+/// `flight` validated, with a controller built for its control rate.
+fn checked<C: Controller>(flight: &Flight, controller: &C) -> Result<Flight, CoreError> {
+    let flight = flight.validate()?;
+    if controller.period() != flight.period() {
         return Err(CoreError::OutOfRange {
             field: "rate_hz",
             value: 1.0 / controller.period(),
             allowed: "the flight's rate_hz (the controller was built for another control rate)",
         });
     }
-    Ok(fly_checked(flight, controller, recorder))
+    Ok(flight)
 }
 
-fn fly_checked<C: Controller, R: Recorder>(
-    flight: &Flight,
-    controller: &mut C,
-    recorder: &mut R,
-) -> Outcome {
-    let n = flight.steps();
-    let h = flight.period();
-    let plant = flight.plant();
-    let sensors = flight.plant.sensors;
-    let actuators = flight.plant.actuators;
-    let mut x: PlantState = plant.initial(&flight.initial_state);
-    let mut previous = flight.initial_state;
-    controller.reset();
-    let mut k: u64 = 0;
-    loop {
+/// A validated flight in progress, one control period at a time: [`control`](Self::control)
+/// runs period `k` up to the plant (reference, sensors, guarded update, rotor commands,
+/// recording), the caller steps the plant, [`advance`](Self::advance) takes the new state
+/// (envelope check, next period). [`fly`] runs one; [`fly_pair`] runs two side by side.
+struct InFlight<'a, C, R> {
+    flight: &'a Flight,
+    plant: Plant,
+    sensors: Sensors,
+    actuators: Option<Actuators>,
+    controller: &'a mut C,
+    recorder: &'a mut R,
+    x: PlantState,
+    /// The state before the last plant step (what imperfect sensors differentiate).
+    previous: State,
+    k: u64,
+    n: u64,
+    h: f64,
+    /// What the plant integrates over period `k`, once [`control`](Self::control) ran.
+    input: StepInput,
+    /// The reference and what the controller sees at period `k`, once
+    /// [`prepare`](Self::prepare) ran.
+    r: RefSample,
+    seen: State,
+}
+
+impl<'a, C: Controller, R: Recorder> InFlight<'a, C, R> {
+    /// At `t = 0`, the controller reset.
+    fn new(flight: &'a Flight, controller: &'a mut C, recorder: &'a mut R) -> Self {
+        let plant = flight.plant();
+        controller.reset();
+        Self {
+            x: plant.initial(&flight.initial_state),
+            previous: flight.initial_state,
+            plant,
+            sensors: flight.plant.sensors,
+            actuators: flight.plant.actuators,
+            flight,
+            controller,
+            recorder,
+            k: 0,
+            n: flight.steps(),
+            h: flight.period(),
+            input: StepInput {
+                trig: EulerTrig::new(&attitude(&flight.initial_state)),
+                k: 0,
+                u: [0.0; 4],
+                rotor_commands: [0.0; 4],
+                force: Vector3::zeros(),
+                torque: Vector3::zeros(),
+            },
+            r: RefSample::default(),
+            seen: flight.initial_state,
+        }
+    }
+
+    /// Fly on to the end from here.
+    fn finish(mut self) -> Outcome {
+        loop {
+            if let ControlFlow::Break(outcome) = self.control() {
+                return outcome;
+            }
+            if let ControlFlow::Break(outcome) = self.step() {
+                return outcome;
+            }
+        }
+    }
+
+    /// Fly on to the end from a period whose update gave `u`.
+    fn finish_after(mut self, u: [f64; 4]) -> Outcome {
+        match self.conclude(u) {
+            ControlFlow::Continue(()) => self.finish_from_step(),
+            ControlFlow::Break(outcome) => outcome,
+        }
+    }
+
+    /// Fly on to the end from a period whose control is done.
+    fn finish_from_step(mut self) -> Outcome {
+        match self.step() {
+            ControlFlow::Continue(()) => self.finish(),
+            ControlFlow::Break(outcome) => outcome,
+        }
+    }
+
+    /// The plant over this period, then [`advance`](Self::advance).
+    #[inline(always)]
+    fn step(&mut self) -> ControlFlow<Outcome> {
+        let next = self.plant.step_input(&self.x, &self.input);
+        self.advance(next)
+    }
+
+    /// Period `k` up to the plant step, leaving in `input` what the plant integrates over it;
+    /// or how the flight ended here (completed at the last sample, interrupted, faulted,
+    /// diverged).
+    #[inline(always)]
+    fn control(&mut self) -> ControlFlow<Outcome> {
+        self.prepare()?;
+        let u = self.update();
+        self.conclude(u)
+    }
+
+    /// The first part of [`control`](Self::control): the reference, the attitude's trig and
+    /// what the controller sees, checked.
+    #[inline(always)]
+    fn prepare(&mut self) -> ControlFlow<Outcome> {
+        let (flight, k, h) = (self.flight, self.k, self.h);
         let t = k as f64 * h;
-        let r = flight.trajectory.sample(t);
-        if k.is_multiple_of(STOP_CHECK_PERIODS) && !recorder.keep_going() {
-            return stopped(Status::Interrupted, k, h, t, None);
+        self.r = flight.trajectory.sample(t);
+        if k.is_multiple_of(STOP_CHECK_PERIODS) && !self.recorder.keep_going() {
+            return ControlFlow::Break(stopped(Status::Interrupted, k, h, t, None));
         }
         // The sines and cosines of the attitude, once a period for the controller (with
-        // perfect sensors it sees this state), the metrics and the plant's first RK4 stage.
-        let trig = EulerTrig::new(&attitude(&x.body));
-        let seen = if sensors.is_perfect() {
-            x.body
+        // perfect sensors it sees this state), the metrics and the plant's first RK4 stage;
+        // written where the plant step reads them, as the rest of `input` in `conclude`.
+        self.input.trig = EulerTrig::new(&attitude(&self.x.body));
+        self.seen = if self.sensors.is_perfect() {
+            self.x.body
         } else {
-            sensors.measure(k, &x.body, &previous)
+            self.sensors.measure(k, &self.x.body, &self.previous)
         };
-        if let Err(fault) = check_inputs(t, &seen, &r) {
-            return stopped(Status::Faulted, k, h, t, Some(fault));
+        if let Err(fault) = check_inputs(t, &self.seen, &self.r) {
+            return ControlFlow::Break(stopped(Status::Faulted, k, h, t, Some(fault)));
         }
-        let u = if sensors.is_perfect() {
-            controller.update_with_trig(t, &seen, &trig, &r)
+        ControlFlow::Continue(())
+    }
+
+    /// The controller's update of this period.
+    #[inline(always)]
+    fn update(&mut self) -> [f64; 4] {
+        let t = self.k as f64 * self.h;
+        if self.sensors.is_perfect() {
+            self.controller
+                .update_with_trig(t, &self.seen, &self.input.trig, &self.r)
         } else {
-            controller.update(t, &seen, &r)
-        };
+            self.controller.update(t, &self.seen, &self.r)
+        }
+    }
+
+    /// The rest of [`control`](Self::control) given the update's output `u`: its checks, the
+    /// rotor commands, the sample recorded, the plant's input.
+    #[inline(always)]
+    fn conclude(&mut self, u: [f64; 4]) -> ControlFlow<Outcome> {
+        let (flight, k, h, n) = (self.flight, self.k, self.h, self.n);
+        let sensors = &self.sensors;
+        let x = &mut self.x;
+        let t = k as f64 * h;
+        let (r, seen) = (&self.r, &self.seen);
+        let input = &mut self.input;
+        let trig = &input.trig;
+        let controller = &mut *self.controller;
         if u.iter().any(|x| !x.is_finite()) {
-            return diverged(
+            return ControlFlow::Break(diverged(
                 k,
                 h,
                 t,
@@ -398,27 +595,27 @@ fn fly_checked<C: Controller, R: Recorder>(
                     value: f64::NAN,
                     bound: f64::NAN,
                 },
-            );
+            ));
         }
         if let Some(state) = controller.nonfinite_state() {
-            return stopped(
+            return ControlFlow::Break(stopped(
                 Status::Faulted,
                 k,
                 h,
                 t,
                 Some(Fault::NonFiniteState { state }),
-            );
+            ));
         }
         // The flight computer's mixer turns [T, tau] into rotor commands at the attitude it
         // sees; without motor lag (and at the start) the rotors are at their commands.
         let allocated = controller.diagnostics().rotor_commands;
-        let rotors = actuators.map(|a| {
+        let rotors = self.actuators.map(|a| {
             // A controller that allocates gives its rotor commands; otherwise the flight
             // computer's mixer makes them from [T, tau].
             let commands = match allocated {
                 Some(c) => a.clip(&c),
-                None if sensors.is_perfect() => a.commands(&u, &trig, &flight.params),
-                None => a.commands(&u, &EulerTrig::new(&attitude(&seen)), &flight.params),
+                None if sensors.is_perfect() => a.commands(&u, trig, &flight.params),
+                None => a.commands(&u, &EulerTrig::new(&attitude(seen)), &flight.params),
             };
             if a.motor_tau == 0.0 || k == 0 {
                 x.rotor_speeds = commands;
@@ -434,11 +631,11 @@ fn fly_checked<C: Controller, R: Recorder>(
             [0.0; 6]
         };
         let d = controller.diagnostics();
-        recorder.record(&Sample {
+        self.recorder.record(&Sample {
             k,
             t,
             state: &x.body,
-            trig: &trig,
+            trig,
             reference: [
                 r.pos[0],
                 r.pos[1],
@@ -459,23 +656,33 @@ fn fly_checked<C: Controller, R: Recorder>(
             rotors,
         });
         if k == n {
-            return Outcome {
+            return ControlFlow::Break(Outcome {
                 status: Status::Completed,
                 t_end: t,
                 samples: k + 1,
                 violation: None,
                 t_violation: f64::NAN,
                 fault: None,
-            };
+            });
         }
-        let (force, torque) = flight.disturbances.at(t, &noise);
-        let commands = rotors.map(|r| r.commands).unwrap_or([0.0; 4]);
-        previous = x.body;
-        x = plant.step_with_trig(&x, Some(&trig), k, &u, &commands, force, torque);
-        if let Some(v) = check_envelope(&x.body) {
-            return diverged(k + 1, h, t, v);
+        (input.force, input.torque) = flight.disturbances.at(t, &noise);
+        input.k = k;
+        input.u = u;
+        input.rotor_commands = rotors.map(|r| r.commands).unwrap_or([0.0; 4]);
+        ControlFlow::Continue(())
+    }
+
+    /// The state `next` the plant reached over period `k`: the envelope check, then the next
+    /// period.
+    #[inline(always)]
+    fn advance(&mut self, next: PlantState) -> ControlFlow<Outcome> {
+        self.previous = self.x.body;
+        self.x = next;
+        if let Some(v) = check_envelope(&self.x.body) {
+            return ControlFlow::Break(diverged(self.k + 1, self.h, self.k as f64 * self.h, v));
         }
-        k += 1;
+        self.k += 1;
+        ControlFlow::Continue(())
     }
 }
 

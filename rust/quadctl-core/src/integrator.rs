@@ -123,6 +123,74 @@ pub fn rk4_substeps_staged<const N: usize, R: StagedRhs<N>>(
     x
 }
 
+/// Two independent RK4 steps, of `a` from `(ta, sa)` over `dta` and of `b` from `(tb, sb)` over
+/// `dtb`, stage by stage: the same operations in the same order as two calls of
+/// [`rk4_step_staged`], so the same bits, but with the stages of the two interleaved, so that
+/// the processor works on one while the other's long dependency chain waits (two flights of a
+/// batch on one thread: `closed_loop::fly_pair`).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn rk4_step_staged_pair<const N: usize, A: StagedRhs<N>, B: StagedRhs<N>>(
+    a: &mut A,
+    ta: f64,
+    sa: &SVector<f64, N>,
+    dta: f64,
+    b: &mut B,
+    tb: f64,
+    sb: &SVector<f64, N>,
+    dtb: f64,
+) -> (SVector<f64, N>, SVector<f64, N>) {
+    let (half_a, half_b) = (0.5 * dta, 0.5 * dtb);
+    let k1a = a.start(ta, dta, sa);
+    let k1b = b.start(tb, dtb, sb);
+    let (d1a, d1b) = (k1a * half_a, k1b * half_b);
+    let k2a = a.stage(Stage::Half, &(sa + d1a), &d1a);
+    let k2b = b.stage(Stage::Half, &(sb + d1b), &d1b);
+    let (d2a, d2b) = (k2a * half_a, k2b * half_b);
+    let k3a = a.stage(Stage::Half, &(sa + d2a), &d2a);
+    let k3b = b.stage(Stage::Half, &(sb + d2b), &d2b);
+    let (d3a, d3b) = (k3a * dta, k3b * dtb);
+    let k4a = a.stage(Stage::End, &(sa + d3a), &d3a);
+    let k4b = b.stage(Stage::End, &(sb + d3b), &d3b);
+    (
+        sa + (k1a + (k2a + k3a) * 2.0 + k4a) * (dta / 6.0),
+        sb + (k1b + (k2b + k3b) * 2.0 + k4b) * (dtb / 6.0),
+    )
+}
+
+/// [`rk4_substeps_staged`] of `a` (from `(ta, sa)` over `ha`) and of `b` (from `(tb, sb)` over
+/// `hb`), both in `n` sub-steps, interleaved stage by stage ([`rk4_step_staged_pair`]): the
+/// bits of two calls of [`rk4_substeps_staged`].
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn rk4_substeps_staged_pair<const N: usize, A: StagedRhs<N>, B: StagedRhs<N>>(
+    a: &mut A,
+    ta: f64,
+    sa: &SVector<f64, N>,
+    ha: f64,
+    b: &mut B,
+    tb: f64,
+    sb: &SVector<f64, N>,
+    hb: f64,
+    n: usize,
+) -> (SVector<f64, N>, SVector<f64, N>) {
+    let (dta, dtb) = (ha / n as f64, hb / n as f64);
+    let (mut xa, mut xb) = (*sa, *sb);
+    for j in 0..n {
+        (xa, xb) = rk4_step_staged_pair(
+            a,
+            ta + j as f64 * dta,
+            &xa,
+            dta,
+            b,
+            tb + j as f64 * dtb,
+            &xb,
+            dtb,
+        );
+    }
+    (xa, xb)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -161,6 +229,44 @@ mod tests {
         }
         let drift = (free_rotation_energy(&s, &p) - e0).abs() / e0;
         assert!(drift < 1e-9, "relative energy drift {drift:e} over 3 s");
+    }
+
+    #[test]
+    fn paired_steps_are_two_single_steps_bit_for_bit() {
+        // Two different right-hand sides (other inputs, the uncertainty on one), other steps
+        // and times: the interleaved pair gives exactly what each alone gives.
+        let p = QuadParams::default();
+        let ua = [0.74 * 9.81 * 1.05, 0.001, -0.0005, 0.0002];
+        let ub = [0.74 * 9.81 * 0.9, -0.002, 0.0007, 0.0];
+        let ext_b = External {
+            uncertainty: true,
+            ..External::default()
+        };
+        let mut fa = |t: f64, s: &State| state_derivative(t, s, &ua, &p, &External::default());
+        let mut fb = |t: f64, s: &State| state_derivative(t, s, &ub, &p, &ext_b);
+        let sa = tumbling_state();
+        let mut sb = tumbling_state();
+        sb[5] = -2.9;
+        for n in [1, 3] {
+            let alone_a = rk4_substeps(&mut fa, 0.25, &sa, 1e-3, n);
+            let alone_b = rk4_substeps(&mut fb, 7.0, &sb, 2e-3, n);
+            let mut pa = Plain {
+                f: &mut fa,
+                t: 0.0,
+                dt: 0.0,
+            };
+            let mut pb = Plain {
+                f: &mut fb,
+                t: 0.0,
+                dt: 0.0,
+            };
+            let (a, b) =
+                rk4_substeps_staged_pair(&mut pa, 0.25, &sa, 1e-3, &mut pb, 7.0, &sb, 2e-3, n);
+            for i in 0..12 {
+                assert_eq!(a[i].to_bits(), alone_a[i].to_bits(), "n {n}, a[{i}]");
+                assert_eq!(b[i].to_bits(), alone_b[i].to_bits(), "n {n}, b[{i}]");
+            }
+        }
     }
 
     #[test]

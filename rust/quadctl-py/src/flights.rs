@@ -9,7 +9,7 @@ use numpy::ndarray::{ArrayView1, ArrayView2};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
-use quadctl_core::closed_loop::{fly, Discard, Outcome, Status, Violation};
+use quadctl_core::closed_loop::{fly, fly_pair, Outcome, Recorder, Sample, Status, Violation};
 use quadctl_core::controller::{AnyController, Controller, ControllerKind};
 use quadctl_core::metrics::{ErrorSummary, FlightMetrics, MetricsConfig, MetricsRecorder};
 use quadctl_core::recording::{
@@ -172,6 +172,46 @@ impl Job {
             fly_recorded(&self.flight, &mut c, every, cfg, abort)
         })
         .map_err(Failure::Internal)?
+    }
+
+    /// [`run`](Self::run) of this job and of `other`, side by side on this thread
+    /// ([`fly_recorded_pair`]): the same outputs. Should the pair fail inside the core, each
+    /// job runs again alone, so that the failure is the failing job's only.
+    fn run_pair(
+        &self,
+        other: &Job,
+        every: Option<u64>,
+        cfg: MetricsConfig,
+        abort: &AtomicBool,
+    ) -> [Result<FlightOutput, Failure>; 2] {
+        if abort.load(Ordering::Relaxed) {
+            return [Err(Failure::Interrupted), Err(Failure::Interrupted)];
+        }
+        let invalid = |e: quadctl_core::CoreError| Failure::Invalid(e.to_string());
+        let pair = guarded("simulate", || {
+            let (mut ca, mut cb) = match (self.controller(), other.controller()) {
+                (Ok(ca), Ok(cb)) => (ca, cb),
+                (a, b) => {
+                    return [
+                        a.map_err(invalid).and_then(|mut c| {
+                            fly_recorded(&self.flight, &mut c, every, cfg, abort)
+                        }),
+                        b.map_err(invalid).and_then(|mut c| {
+                            fly_recorded(&other.flight, &mut c, every, cfg, abort)
+                        }),
+                    ]
+                }
+            };
+            let (a, b) = fly_recorded_pair(
+                (&self.flight, &mut ca),
+                (&other.flight, &mut cb),
+                every,
+                cfg,
+                abort,
+            );
+            [a, b]
+        });
+        pair.unwrap_or_else(|_| [self.run(every, cfg, abort), other.run(every, cfg, abort)])
     }
 
     /// As [`run`](Self::run), keeping every `every`-th sample in `cols`; also returns the
@@ -345,6 +385,61 @@ impl RecordingMemory {
         Ok(())
     }
 }
+/// What a flight of `fly_recorded` records into: every `every`-th sample (none when metrics
+/// only), the full-rate metrics, and the abort flag it stops on.
+struct JobRecorder<'a> {
+    samples: Option<TrajectoryRecorder>,
+    metrics: MetricsRecorder,
+    stop: StopOnAbort<'a>,
+}
+
+impl<'a> JobRecorder<'a> {
+    fn new(
+        flight: &Flight,
+        every: Option<u64>,
+        cfg: MetricsConfig,
+        abort: &'a AtomicBool,
+    ) -> Result<Self, Failure> {
+        let samples = every
+            .map(|k| TrajectoryRecorder::try_new(flight, k))
+            .transpose()
+            .map_err(|e| Failure::Memory(memory_message(&e.to_string())))?;
+        Ok(Self {
+            samples,
+            metrics: MetricsRecorder::new(flight, cfg),
+            stop: StopOnAbort(abort),
+        })
+    }
+
+    /// The flight's output, given how it ended.
+    fn output(
+        self,
+        outcome: Result<Outcome, quadctl_core::CoreError>,
+    ) -> Result<FlightOutput, Failure> {
+        let outcome = outcome.map_err(|e| Failure::Invalid(e.to_string()))?;
+        Ok(FlightOutput {
+            outcome,
+            metrics: self.metrics.finish(),
+            recording: self.samples,
+        })
+    }
+}
+
+impl Recorder for JobRecorder<'_> {
+    #[inline]
+    fn record(&mut self, sample: &Sample<'_>) {
+        if let Some(samples) = &mut self.samples {
+            samples.record(sample);
+        }
+        self.metrics.record(sample);
+    }
+
+    #[inline]
+    fn keep_going(&self) -> bool {
+        self.stop.keep_going()
+    }
+}
+
 /// Fly `flight` with `controller`, keeping every `every`-th sample (`None`: metrics only) and
 /// the full-rate metrics; the flight stops early once `abort` is set. Any controller: the
 /// shipped ones and a Python object (`crate::python_controller`) fly through the same loop,
@@ -356,30 +451,45 @@ pub(crate) fn fly_recorded<C: Controller>(
     cfg: MetricsConfig,
     abort: &AtomicBool,
 ) -> Result<FlightOutput, Failure> {
-    let invalid = |e: quadctl_core::CoreError| Failure::Invalid(e.to_string());
-    let mut metrics = MetricsRecorder::new(flight, cfg);
-    let stop = StopOnAbort(abort);
-    let (outcome, recording) = match every {
-        Some(k) => {
-            let samples = TrajectoryRecorder::try_new(flight, k)
-                .map_err(|e| Failure::Memory(memory_message(&e.to_string())))?;
-            let mut rec = (samples, (metrics, stop));
-            let out = fly(flight, controller, &mut rec).map_err(invalid)?;
-            metrics = rec.1 .0;
-            (out, Some(rec.0))
-        }
-        None => {
-            let mut rec = (Discard, (metrics, stop));
-            let out = fly(flight, controller, &mut rec).map_err(invalid)?;
-            metrics = rec.1 .0;
-            (out, None)
+    let mut rec = JobRecorder::new(flight, every, cfg, abort)?;
+    let outcome = fly(flight, controller, &mut rec);
+    rec.output(outcome)
+}
+
+/// Two flights as [`fly_recorded`] flies each, side by side on this thread
+/// (`closed_loop::fly_pair`): the same outputs, bit for bit.
+fn fly_recorded_pair<C: Controller>(
+    (flight_a, controller_a): (&Flight, &mut C),
+    (flight_b, controller_b): (&Flight, &mut C),
+    every: Option<u64>,
+    cfg: MetricsConfig,
+    abort: &AtomicBool,
+) -> (Result<FlightOutput, Failure>, Result<FlightOutput, Failure>) {
+    let recorders = (
+        JobRecorder::new(flight_a, every, cfg, abort),
+        JobRecorder::new(flight_b, every, cfg, abort),
+    );
+    let (mut ra, mut rb) = match recorders {
+        (Ok(ra), Ok(rb)) => (ra, rb),
+        // A recording that cannot be reserved fails its own flight only.
+        (ra, rb) => {
+            return (
+                ra.and_then(|mut r| {
+                    let outcome = fly(flight_a, controller_a, &mut r);
+                    r.output(outcome)
+                }),
+                rb.and_then(|mut r| {
+                    let outcome = fly(flight_b, controller_b, &mut r);
+                    r.output(outcome)
+                }),
+            );
         }
     };
-    Ok(FlightOutput {
-        outcome,
-        metrics: metrics.finish(),
-        recording,
-    })
+    let (oa, ob) = fly_pair(
+        (flight_a, controller_a, &mut ra),
+        (flight_b, controller_b, &mut rb),
+    );
+    (ra.output(oa), rb.output(ob))
 }
 
 fn memory_message(what: &str) -> String {
@@ -636,14 +746,21 @@ pub fn simulate_batch<'py>(
             .num_threads(workers)
             .build()
             .map_err(|e| e.to_string())?;
+        // Two jobs a task, flown side by side (`Job::run_pair`): each flight's results are
+        // those it has alone, whatever the pairing and the number of threads.
+        let one = |job: &Result<Job, String>| match job {
+            Ok(job) => job.run(every, cfg, &abort),
+            Err(message) => Err(Failure::Invalid(message.clone())),
+        };
         Ok::<_, String>(pool.install(|| {
-            parsed
-                .par_iter()
-                .map(|job| match job {
-                    Ok(job) => job.run(every, cfg, &abort),
-                    Err(message) => Err(Failure::Invalid(message.clone())),
+            let pairs: Vec<Vec<Result<FlightOutput, Failure>>> = parsed
+                .par_chunks(2)
+                .map(|chunk| match chunk {
+                    [Ok(a), Ok(b)] => a.run_pair(b, every, cfg, &abort).into(),
+                    _ => chunk.iter().map(one).collect(),
                 })
-                .collect()
+                .collect();
+            pairs.into_iter().flatten().collect::<Vec<_>>()
         }))
     })?
     .map_err(internal_error)?;

@@ -4,7 +4,9 @@
 use nalgebra::Vector3;
 
 use super::allocation::allocate;
-use super::attitude_reference::{thrust_and_attitude, thrust_vector, AttitudeRef, CommandFilter};
+use super::attitude_reference::{
+    thrust_and_attitude, thrust_vector, AttitudeCommand, AttitudeRef, CommandFilter,
+};
 use super::guard::{self, Fault};
 use super::{Controller, Diagnostics, Gains, FLAG_THRUST_LIMIT, FLAG_TILT_LIMIT};
 use crate::dynamics::{attitude, EulerTrig, State};
@@ -126,29 +128,21 @@ impl<P: PositionLaw, A: AttitudeLaw> Hierarchical<P, A> {
     }
 }
 
-impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
-    fn reset(&mut self) {
-        self.position.reset();
-        self.attitude.reset();
-        self.phi_filter.reset();
-        self.theta_filter.reset();
-        self.saturation = Saturation::default();
-        self.diag = Diagnostics::default();
-    }
+/// The command of eq. (25) after the filters, between [`Hierarchical::command_phase`] and
+/// [`Hierarchical::attitude_phase`].
+#[derive(Debug, Clone, Copy)]
+pub struct Commanded {
+    hold: Saturation,
+    cmd: AttitudeCommand,
+    att: AttitudeRef,
+}
 
-    fn update(&mut self, t: f64, s: &State, r: &RefSample) -> [f64; 4] {
-        // The measured attitude's sines and cosines, once, for eq. (25) and for M and C.
-        self.update_with_trig(t, s, &EulerTrig::new(&attitude(s)), r)
-    }
-
-    fn update_with_trig(
-        &mut self,
-        _t: f64,
-        s: &State,
-        trig: &EulerTrig,
-        r: &RefSample,
-    ) -> [f64; 4] {
-        debug_assert_eq!(*trig, EulerTrig::new(&attitude(s)));
+impl<P: PositionLaw, A: AttitudeLaw> Hierarchical<P, A> {
+    /// An update in three phases, each a long dependency chain of its own (what
+    /// [`Controller::update_pair_with_trig`] interleaves for two flights): the position law
+    /// (eqs. 13-21) to the desired acceleration, ...
+    #[inline(always)]
+    fn position_phase(&mut self, s: &State, r: &RefSample) -> (Saturation, Vector3<f64>) {
         let hold = self.saturation;
         // The diagnostics are written in place, every field every update (a law without a
         // network leaves f_hat and w_norm at zero).
@@ -162,6 +156,18 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
             hold.position,
             &mut self.diag,
         );
+        (hold, a)
+    }
+
+    /// ... the thrust and the attitude command (eq. 25 or the thrust vector) through the
+    /// command filters, ...
+    #[inline(always)]
+    fn command_phase(
+        &mut self,
+        &(hold, a): &(Saturation, Vector3<f64>),
+        trig: &EulerTrig,
+        r: &RefSample,
+    ) -> Commanded {
         let cmd = if self.tilt_max > 0.0 {
             let thrust_max = match &self.rotors {
                 Some(act) => 4.0 * self.params.b * act.omega_max * act.omega_max,
@@ -185,6 +191,14 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
             eta_d: Vector3::new(phi[1], theta[1], r.psi[1]),
             eta_dd: Vector3::new(phi[2], theta[2], r.psi[2]),
         };
+        Commanded { hold, cmd, att }
+    }
+
+    /// ... and the attitude law's torque, allocated to the rotors if the controller knows
+    /// them, with the diagnostics.
+    #[inline(always)]
+    fn attitude_phase(&mut self, c: &Commanded, s: &State, trig: &EulerTrig) -> [f64; 4] {
+        let Commanded { hold, cmd, att } = *c;
         let tau = self
             .attitude
             .torque(&att, s, trig, &self.params, self.h, &hold.axes);
@@ -209,6 +223,66 @@ impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
         self.diag.attitude_command = [cmd.phi, cmd.theta];
         self.diag.flags = flags;
         u
+    }
+
+    /// [`Controller::update_with_trig`] of `self` and of `other`, phase by phase side by
+    /// side, so that the processor overlaps the two updates' dependency chains: the bits of
+    /// two calls.
+    #[inline(always)]
+    fn updates_side_by_side(
+        &mut self,
+        (s, trig, r): (&State, &EulerTrig, &RefSample),
+        other: &mut Self,
+        (so, trig_o, ro): (&State, &EulerTrig, &RefSample),
+    ) -> ([f64; 4], [f64; 4]) {
+        let a = self.position_phase(s, r);
+        let ao = other.position_phase(so, ro);
+        let c = self.command_phase(&a, trig, r);
+        let co = other.command_phase(&ao, trig_o, ro);
+        (
+            self.attitude_phase(&c, s, trig),
+            other.attitude_phase(&co, so, trig_o),
+        )
+    }
+}
+
+impl<P: PositionLaw, A: AttitudeLaw> Controller for Hierarchical<P, A> {
+    fn reset(&mut self) {
+        self.position.reset();
+        self.attitude.reset();
+        self.phi_filter.reset();
+        self.theta_filter.reset();
+        self.saturation = Saturation::default();
+        self.diag = Diagnostics::default();
+    }
+
+    fn update(&mut self, t: f64, s: &State, r: &RefSample) -> [f64; 4] {
+        // The measured attitude's sines and cosines, once, for eq. (25) and for M and C.
+        self.update_with_trig(t, s, &EulerTrig::new(&attitude(s)), r)
+    }
+
+    fn update_with_trig(
+        &mut self,
+        _t: f64,
+        s: &State,
+        trig: &EulerTrig,
+        r: &RefSample,
+    ) -> [f64; 4] {
+        debug_assert_eq!(*trig, EulerTrig::new(&attitude(s)));
+        let a = self.position_phase(s, r);
+        let c = self.command_phase(&a, trig, r);
+        self.attitude_phase(&c, s, trig)
+    }
+
+    fn update_pair_with_trig(
+        &mut self,
+        (_, s, trig, r): (f64, &State, &EulerTrig, &RefSample),
+        other: &mut Self,
+        (_, so, trig_o, ro): (f64, &State, &EulerTrig, &RefSample),
+    ) -> ([f64; 4], [f64; 4]) {
+        debug_assert_eq!(*trig, EulerTrig::new(&attitude(s)));
+        debug_assert_eq!(*trig_o, EulerTrig::new(&attitude(so)));
+        self.updates_side_by_side((s, trig, r), other, (so, trig_o, ro))
     }
 
     fn diagnostics(&self) -> &Diagnostics {

@@ -108,6 +108,26 @@ pub trait Controller {
         let _ = trig;
         self.update(t, state, reference)
     }
+    /// [`update_with_trig`](Self::update_with_trig) of `self` at `(t, state, trig,
+    /// reference)` and of `other` (another flight's controller) at `b`: the outputs of the two
+    /// calls, bit for bit. The built-in hierarchical controllers run the two side by side,
+    /// phase by phase, so that the processor overlaps their dependency chains
+    /// (`closed_loop::fly_pair`); the default runs one after the other.
+    #[inline]
+    fn update_pair_with_trig(
+        &mut self,
+        (t, state, trig, reference): (f64, &State, &EulerTrig, &RefSample),
+        other: &mut Self,
+        (tb, state_b, trig_b, reference_b): (f64, &State, &EulerTrig, &RefSample),
+    ) -> ([f64; 4], [f64; 4])
+    where
+        Self: Sized,
+    {
+        (
+            self.update_with_trig(t, state, trig, reference),
+            other.update_with_trig(tb, state_b, trig_b, reference_b),
+        )
+    }
     /// What the last update computed besides its output.
     fn diagnostics(&self) -> &Diagnostics;
     /// The control period `1 / rate_hz` (s) the controller was built for: every update
@@ -288,6 +308,25 @@ impl Controller for AnyController {
             AnyController::Rbfnn(c) => c.update_with_trig(t, state, trig, reference),
             AnyController::Backstepping(c) => c.update_with_trig(t, state, trig, reference),
             AnyController::Se3(c) => c.update_with_trig(t, state, trig, reference),
+        }
+    }
+
+    #[inline]
+    fn update_pair_with_trig(
+        &mut self,
+        a: (f64, &State, &EulerTrig, &RefSample),
+        other: &mut Self,
+        b: (f64, &State, &EulerTrig, &RefSample),
+    ) -> ([f64; 4], [f64; 4]) {
+        match (self, other) {
+            (AnyController::Rbfnn(c), AnyController::Rbfnn(o)) => c.update_pair_with_trig(a, o, b),
+            (AnyController::Backstepping(c), AnyController::Backstepping(o)) => {
+                c.update_pair_with_trig(a, o, b)
+            }
+            (c, o) => (
+                c.update_with_trig(a.0, a.1, a.2, a.3),
+                o.update_with_trig(b.0, b.1, b.2, b.3),
+            ),
         }
     }
 

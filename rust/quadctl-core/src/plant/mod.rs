@@ -22,7 +22,7 @@ use nalgebra::{SVector, Vector3};
 
 use crate::dynamics::{velocity, Drag, EulerTrig, External, HeldInput, StageSines, State};
 use crate::error::{non_negative, CoreError};
-use crate::integrator::{rk4_substeps_staged, Stage, StagedRhs};
+use crate::integrator::{rk4_substeps_staged, rk4_substeps_staged_pair, Stage, StagedRhs};
 use crate::params::QuadParams;
 
 /// What the plant adds to the paper's rigid body; the default adds nothing.
@@ -71,6 +71,23 @@ pub struct PlantState {
     pub body: State,
     pub rotor_speeds: [f64; 4],
     pub gust: [f64; 3],
+}
+
+/// What one control period of a plant is integrated under: the arguments of
+/// [`Plant::step_with_trig`] as one value (what [`Plant::step_pair`] takes for each plant).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInput {
+    /// `EulerTrig::new(attitude(x.body))` of the state the period starts from.
+    pub trig: EulerTrig,
+    /// The control period (from `t = k h`).
+    pub k: u64,
+    /// The held control `[T, tau]`.
+    pub u: [f64; 4],
+    /// Rotor speed commands (ignored without actuators).
+    pub rotor_commands: [f64; 4],
+    /// The disturbance force and torque, held over the period.
+    pub force: Vector3<f64>,
+    pub torque: Vector3<f64>,
 }
 
 /// A plant ready to fly: the configuration with the vehicle it acts on.
@@ -243,10 +260,7 @@ impl Plant {
         torque: Vector3<f64>,
     ) -> PlantState {
         let p = &self.params;
-        let gust = match &self.config.air.wind {
-            Some(w) => w.next_gust(&x.gust, k + 1, self.h),
-            None => x.gust,
-        };
+        let gust = self.next_gust(x, k);
         if self.config.is_ideal() {
             return PlantState {
                 body: rigid_body_period(
@@ -333,6 +347,75 @@ impl Plant {
             rotor_speeds: a.clip(&[z[12], z[13], z[14], z[15]]),
             gust,
         }
+    }
+
+    /// The gust of the period after `k` (the same without wind).
+    #[inline(always)]
+    fn next_gust(&self, x: &PlantState, k: u64) -> [f64; 3] {
+        match &self.config.air.wind {
+            Some(w) => w.next_gust(&x.gust, k + 1, self.h),
+            None => x.gust,
+        }
+    }
+
+    /// [`step_with_trig`](Self::step_with_trig) of `x` under `input`.
+    #[inline]
+    pub fn step_input(&self, x: &PlantState, input: &StepInput) -> PlantState {
+        self.step_with_trig(
+            x,
+            Some(&input.trig),
+            input.k,
+            &input.u,
+            &input.rotor_commands,
+            input.force,
+            input.torque,
+        )
+    }
+
+    /// One period of plant `a` from `xa` under `ia` and one of plant `b` from `xb` under `ib`:
+    /// the bits of two [`step_input`](Self::step_input) calls. When both are the paper's ideal
+    /// plant (no rotors, still air) with the same number of sub-steps, their RK4 stages are
+    /// interleaved ([`rk4_substeps_staged_pair`]), so that the processor overlaps the two
+    /// dependency chains; otherwise they step one after the other.
+    pub fn step_pair(
+        a: &Plant,
+        xa: &PlantState,
+        ia: &StepInput,
+        b: &Plant,
+        xb: &PlantState,
+        ib: &StepInput,
+    ) -> (PlantState, PlantState) {
+        if !(a.config.is_ideal() && b.config.is_ideal() && a.substeps == b.substeps) {
+            return (a.step_input(xa, ia), b.step_input(xb, ib));
+        }
+        let held = |plant: &Plant, i: &StepInput| {
+            let ext = External {
+                force: i.force,
+                torque: i.torque,
+                uncertainty: plant.uncertainty,
+            };
+            HeldInput::new(&i.u, &plant.params, &ext)
+        };
+        let (held_a, held_b) = (held(a, ia), held(b, ib));
+        let mut fa = held_a.rhs(&a.params).with_first_trig(Some(&ia.trig));
+        let mut fb = held_b.rhs(&b.params).with_first_trig(Some(&ib.trig));
+        let (body_a, body_b) = rk4_substeps_staged_pair(
+            &mut fa,
+            ia.k as f64 * a.h,
+            &xa.body,
+            a.h,
+            &mut fb,
+            ib.k as f64 * b.h,
+            &xb.body,
+            b.h,
+            a.substeps,
+        );
+        let next = |plant: &Plant, x: &PlantState, k: u64, body: State| PlantState {
+            body,
+            rotor_speeds: x.rotor_speeds,
+            gust: plant.next_gust(x, k),
+        };
+        (next(a, xa, ia.k, body_a), next(b, xb, ib.k, body_b))
     }
 }
 
