@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 
 import quadctl
@@ -156,3 +157,23 @@ def test_a_reading_serves_small_recordings_for_a_second(monkeypatch):
     monkeypatch.setattr(memory, "_RECENT_SECONDS", 0.0)
     quadctl.simulate(s)
     assert len(reads) == 4
+
+
+def test_a_dropped_recording_is_the_next_ones_memory():
+    """The memory of a recording whose arrays are gone is kept for the next flight: no fresh
+    pages to fault in (a 10 s flight records 4.2 MB: about 1,000 pages if fresh), while a
+    recording still alive keeps its own."""
+    import resource
+
+    s = quadctl.scenario("paper-4.1").replace(duration=10.0, disturbances=quadctl.Disturbances())
+    quadctl.simulate(s)  # dropped at once: its memory is the spare now
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(3):
+        quadctl.simulate(s)
+    faults = (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 3
+    assert faults < 100, faults
+    kept = quadctl.simulate(s)
+    snapshot = kept.state.copy()
+    other = quadctl.simulate(s.replace(initial_state=[0.1] * 6 + [0.0] * 6))
+    assert not np.shares_memory(kept.state, other.state)
+    np.testing.assert_array_equal(kept.state, snapshot)

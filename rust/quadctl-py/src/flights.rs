@@ -253,9 +253,9 @@ const FIELD_ALIGN: usize = 64;
 /// that nothing is copied, moved or converted after the flight. It is freed when the last of
 /// those arrays goes (it is their `base`).
 ///
-/// One allocation rather than twelve: freed and allocated again flight after flight, the
-/// allocator reuses its pages (no fresh-page faults; twelve separate arrays of 0.04 to 3.8
-/// MB were each mapped and unmapped anew). It is not advised onto transparent huge pages:
+/// One allocation rather than twelve (twelve separate arrays of 0.04 to 3.8 MB were each
+/// mapped and unmapped anew), and once its arrays are gone it waits as the [`Spare`] for the
+/// next recording: flight after flight, the same pages (no fresh-page faults). It is not advised onto transparent huge pages:
 /// measured on this project's machine (THP `madvise`, defrag `madvise`), a recording that
 /// stays alive while the next flight records took 90 ms instead of 33 ms with huge pages.
 #[pyclass(frozen, module = "quadctl._core")]
@@ -276,8 +276,65 @@ unsafe impl Sync for RecordingMemory {}
 
 impl Drop for RecordingMemory {
     fn drop(&mut self) {
-        // SAFETY: allocated in `allocate` with this layout.
+        Spare::give_back(Block {
+            ptr: self.ptr,
+            layout: self.layout,
+        });
+    }
+}
+
+/// A block of memory from `std::alloc::alloc`, with the layout it was allocated with.
+struct Block {
+    ptr: std::ptr::NonNull<u8>,
+    layout: std::alloc::Layout,
+}
+
+// SAFETY: a block is owned by whoever holds it (a `RecordingMemory`, or the spare slot).
+unsafe impl Send for Block {}
+
+impl Block {
+    fn free(self) {
+        // SAFETY: allocated by `std::alloc::alloc` with this layout, and owned.
         unsafe { std::alloc::dealloc(self.ptr.as_ptr(), self.layout) }
+    }
+}
+
+/// The memory of the last recording whose arrays have all gone, kept for the next flight to
+/// record into. Its pages are mapped already, so the next recording of at most its size takes
+/// no fresh-page faults, whatever the system allocator does with a freed block of this size
+/// (glibc's heuristics let some processes fault in 400 and others 1,800 pages a paper-4.1
+/// flight). One block, of at most [`Spare::MAX_BYTES`].
+struct Spare;
+
+static SPARE: std::sync::Mutex<Option<Block>> = std::sync::Mutex::new(None);
+
+impl Spare {
+    /// Largest block kept (a 40 s flight at 1 kHz records 16.7 MB).
+    const MAX_BYTES: usize = 128 << 20;
+
+    /// The spare block if it has room for `layout` (taken out of the slot), or `None`.
+    fn take(layout: std::alloc::Layout) -> Option<Block> {
+        let mut slot = SPARE.lock().unwrap_or_else(|e| e.into_inner());
+        match slot.as_ref() {
+            Some(b) if b.layout.size() >= layout.size() && b.layout.align() == layout.align() => {
+                slot.take()
+            }
+            _ => None,
+        }
+    }
+
+    /// Keep `block` as the spare (freeing the one it replaces), or free it if it is too large.
+    fn give_back(block: Block) {
+        if block.layout.size() > Self::MAX_BYTES {
+            return block.free();
+        }
+        let old = SPARE
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .replace(block);
+        if let Some(old) = old {
+            old.free();
+        }
     }
 }
 
@@ -312,9 +369,15 @@ impl RecordingMemory {
         }
         let layout = std::alloc::Layout::from_size_align(total.max(FIELD_ALIGN), FIELD_ALIGN)
             .map_err(|_| refused(sample_bytes))?;
-        // SAFETY: `layout` has a non-zero size.
-        let ptr = unsafe { std::alloc::alloc(layout) };
-        let ptr = std::ptr::NonNull::new(ptr).ok_or_else(|| refused(sample_bytes))?;
+        let Block { ptr, layout } = match Spare::take(layout) {
+            Some(block) => block,
+            None => {
+                // SAFETY: `layout` has a non-zero size.
+                let ptr = unsafe { std::alloc::alloc(layout) };
+                let ptr = std::ptr::NonNull::new(ptr).ok_or_else(|| refused(sample_bytes))?;
+                Block { ptr, layout }
+            }
+        };
         Ok(Self {
             ptr,
             layout,
