@@ -379,9 +379,9 @@ pub fn fly_pair<C: Controller, RA: Recorder, RB: Recorder>(
                 let (ua, ub) = if paired {
                     let (ta, tb) = (a.k as f64 * a.h, b.k as f64 * b.h);
                     a.controller.update_pair_with_trig(
-                        (ta, &a.seen, &a.input.trig, &a.r),
+                        (ta, &a.x.body, &a.input.trig, &a.r),
                         b.controller,
-                        (tb, &b.seen, &b.input.trig, &b.r),
+                        (tb, &b.x.body, &b.input.trig, &b.r),
                     )
                 } else {
                     (a.update(), b.update())
@@ -455,10 +455,10 @@ struct InFlight<'a, C, R> {
     h: f64,
     /// What the plant integrates over period `k`, once [`control`](Self::control) ran.
     input: StepInput,
-    /// The reference and what the controller sees at period `k`, once
-    /// [`prepare`](Self::prepare) ran.
+    /// The reference at period `k`, and what imperfect sensors measure then (perfect ones
+    /// show the state itself), once [`prepare`](Self::prepare) ran.
     r: RefSample,
-    seen: State,
+    measured: State,
 }
 
 impl<'a, C: Controller, R: Recorder> InFlight<'a, C, R> {
@@ -487,7 +487,7 @@ impl<'a, C: Controller, R: Recorder> InFlight<'a, C, R> {
                 torque: Vector3::zeros(),
             },
             r: RefSample::default(),
-            seen: flight.initial_state,
+            measured: flight.initial_state,
         }
     }
 
@@ -550,12 +550,10 @@ impl<'a, C: Controller, R: Recorder> InFlight<'a, C, R> {
         // perfect sensors it sees this state), the metrics and the plant's first RK4 stage;
         // written where the plant step reads them, as the rest of `input` in `conclude`.
         self.input.trig = EulerTrig::new(&attitude(&self.x.body));
-        self.seen = if self.sensors.is_perfect() {
-            self.x.body
-        } else {
-            self.sensors.measure(k, &self.x.body, &self.previous)
-        };
-        if let Err(fault) = check_inputs(t, &self.seen, &self.r) {
+        if !self.sensors.is_perfect() {
+            self.measured = self.sensors.measure(k, &self.x.body, &self.previous);
+        }
+        if let Err(fault) = check_inputs(t, self.seen(), &self.r) {
             return ControlFlow::Break(stopped(Status::Faulted, k, h, t, Some(fault)));
         }
         ControlFlow::Continue(())
@@ -567,9 +565,19 @@ impl<'a, C: Controller, R: Recorder> InFlight<'a, C, R> {
         let t = self.k as f64 * self.h;
         if self.sensors.is_perfect() {
             self.controller
-                .update_with_trig(t, &self.seen, &self.input.trig, &self.r)
+                .update_with_trig(t, &self.x.body, &self.input.trig, &self.r)
         } else {
-            self.controller.update(t, &self.seen, &self.r)
+            self.controller.update(t, &self.measured, &self.r)
+        }
+    }
+
+    /// What the controller sees: the state with perfect sensors, else their measurement.
+    #[inline(always)]
+    fn seen(&self) -> &State {
+        if self.sensors.is_perfect() {
+            &self.x.body
+        } else {
+            &self.measured
         }
     }
 
@@ -581,7 +589,7 @@ impl<'a, C: Controller, R: Recorder> InFlight<'a, C, R> {
         let sensors = &self.sensors;
         let x = &mut self.x;
         let t = k as f64 * h;
-        let (r, seen) = (&self.r, &self.seen);
+        let (r, seen) = (&self.r, &self.measured);
         let input = &mut self.input;
         let trig = &input.trig;
         let controller = &mut *self.controller;

@@ -51,6 +51,45 @@ pub trait PositionLaw {
         hold: bool,
         diag: &mut Diagnostics,
     ) -> Vector3<f64>;
+    /// [`desired_acceleration`](Self::desired_acceleration) of `self` with `a` and of `other`
+    /// (another flight's law) with `b`: the results of the two calls, bit for bit. A law may
+    /// interleave the two, so that the processor overlaps them (two flights a thread,
+    /// `closed_loop::fly_pair`); the default runs one after the other.
+    #[inline]
+    fn desired_acceleration_pair(
+        &mut self,
+        a: PositionInputs<'_>,
+        other: &mut Self,
+        b: PositionInputs<'_>,
+    ) -> (Vector3<f64>, Vector3<f64>)
+    where
+        Self: Sized,
+    {
+        (
+            self.desired_acceleration(a.s, a.r, a.p, a.h, a.hold, a.diag),
+            other.desired_acceleration(b.s, b.r, b.p, b.h, b.hold, b.diag),
+        )
+    }
+}
+
+/// The arguments of [`PositionLaw::desired_acceleration`], for its pair.
+pub struct PositionInputs<'a> {
+    pub s: &'a State,
+    pub r: &'a RefSample,
+    pub p: &'a QuadParams,
+    pub h: f64,
+    pub hold: bool,
+    pub diag: &'a mut Diagnostics,
+}
+
+/// The arguments of [`AttitudeLaw::torque`], for its pair.
+pub struct AttitudeInputs<'a> {
+    pub r: &'a AttitudeRef,
+    pub s: &'a State,
+    pub trig: &'a EulerTrig,
+    pub p: &'a QuadParams,
+    pub h: f64,
+    pub hold: &'a [bool; 3],
 }
 
 /// A rotational law: the generalized torques `tau` that track the attitude references.
@@ -81,6 +120,23 @@ pub trait AttitudeLaw {
         h: f64,
         hold: &[bool; 3],
     ) -> Vector3<f64>;
+    /// [`torque`](Self::torque) of `self` with `a` and of `other` (another flight's law) with
+    /// `b`: the results of the two calls, bit for bit; the default runs one after the other.
+    #[inline]
+    fn torque_pair(
+        &mut self,
+        a: AttitudeInputs<'_>,
+        other: &mut Self,
+        b: AttitudeInputs<'_>,
+    ) -> (Vector3<f64>, Vector3<f64>)
+    where
+        Self: Sized,
+    {
+        (
+            self.torque(a.r, a.s, a.trig, a.p, a.h, a.hold),
+            other.torque(b.r, b.s, b.trig, b.p, b.h, b.hold),
+        )
+    }
 }
 
 /// Position law `P` and attitude law `A` composed as in Figure 2.
@@ -138,16 +194,22 @@ pub struct Commanded {
 }
 
 impl<P: PositionLaw, A: AttitudeLaw> Hierarchical<P, A> {
+    /// The saturation of the last period (what this one's anti-windup holds), with the
+    /// diagnostics of the network cleared: they are written in place, every field every update
+    /// (a law without a network leaves `f_hat` and `w_norm` at zero).
+    #[inline(always)]
+    fn begin(&mut self) -> Saturation {
+        self.diag.f_hat = Vector3::zeros();
+        self.diag.w_norm = 0.0;
+        self.saturation
+    }
+
     /// An update in three phases, each a long dependency chain of its own (what
     /// [`Controller::update_pair_with_trig`] interleaves for two flights): the position law
     /// (eqs. 13-21) to the desired acceleration, ...
     #[inline(always)]
     fn position_phase(&mut self, s: &State, r: &RefSample) -> (Saturation, Vector3<f64>) {
-        let hold = self.saturation;
-        // The diagnostics are written in place, every field every update (a law without a
-        // network leaves f_hat and w_norm at zero).
-        self.diag.f_hat = Vector3::zeros();
-        self.diag.w_norm = 0.0;
+        let hold = self.begin();
         let a = self.position.desired_acceleration(
             s,
             r,
@@ -198,10 +260,17 @@ impl<P: PositionLaw, A: AttitudeLaw> Hierarchical<P, A> {
     /// them, with the diagnostics.
     #[inline(always)]
     fn attitude_phase(&mut self, c: &Commanded, s: &State, trig: &EulerTrig) -> [f64; 4] {
-        let Commanded { hold, cmd, att } = *c;
         let tau = self
             .attitude
-            .torque(&att, s, trig, &self.params, self.h, &hold.axes);
+            .torque(&c.att, s, trig, &self.params, self.h, &c.hold.axes);
+        self.allocation_phase(c, tau, trig)
+    }
+
+    /// The end of [`attitude_phase`](Self::attitude_phase): the torque `tau` with the thrust,
+    /// allocated, and the diagnostics.
+    #[inline(always)]
+    fn allocation_phase(&mut self, c: &Commanded, tau: Vector3<f64>, trig: &EulerTrig) -> [f64; 4] {
+        let Commanded { cmd, att, .. } = *c;
         let mut u = [cmd.thrust, tau[0], tau[1], tau[2]];
         let mut flags = cmd.flags;
         let mut axes = [false; 3];
@@ -235,13 +304,50 @@ impl<P: PositionLaw, A: AttitudeLaw> Hierarchical<P, A> {
         other: &mut Self,
         (so, trig_o, ro): (&State, &EulerTrig, &RefSample),
     ) -> ([f64; 4], [f64; 4]) {
-        let a = self.position_phase(s, r);
-        let ao = other.position_phase(so, ro);
-        let c = self.command_phase(&a, trig, r);
-        let co = other.command_phase(&ao, trig_o, ro);
+        let (hold, hold_o) = (self.begin(), other.begin());
+        let (a, ao) = self.position.desired_acceleration_pair(
+            PositionInputs {
+                s,
+                r,
+                p: &self.params,
+                h: self.h,
+                hold: hold.position,
+                diag: &mut self.diag,
+            },
+            &mut other.position,
+            PositionInputs {
+                s: so,
+                r: ro,
+                p: &other.params,
+                h: other.h,
+                hold: hold_o.position,
+                diag: &mut other.diag,
+            },
+        );
+        let c = self.command_phase(&(hold, a), trig, r);
+        let co = other.command_phase(&(hold_o, ao), trig_o, ro);
+        let (tau, tau_o) = self.attitude.torque_pair(
+            AttitudeInputs {
+                r: &c.att,
+                s,
+                trig,
+                p: &self.params,
+                h: self.h,
+                hold: &c.hold.axes,
+            },
+            &mut other.attitude,
+            AttitudeInputs {
+                r: &co.att,
+                s: so,
+                trig: trig_o,
+                p: &other.params,
+                h: other.h,
+                hold: &co.hold.axes,
+            },
+        );
         (
-            self.attitude_phase(&c, s, trig),
-            other.attitude_phase(&co, so, trig_o),
+            self.allocation_phase(&c, tau, trig),
+            other.allocation_phase(&co, tau_o, trig_o),
         )
     }
 }

@@ -4,7 +4,7 @@ use nalgebra::Vector3;
 
 use super::attitude_reference::AttitudeRef;
 use super::guard::all_finite;
-use super::hierarchical::AttitudeLaw;
+use super::hierarchical::{AttitudeInputs, AttitudeLaw};
 use super::{Gains, Sigmoid};
 use crate::dynamics::{attitude, attitude_rate, EulerTrig, State};
 use crate::params::QuadParams;
@@ -79,9 +79,40 @@ impl AttitudeLaw for IntSmcAttitude {
         h: f64,
         hold: &[bool; 3],
     ) -> Vector3<f64> {
+        let outer = self.outer_loop(r, s, h, hold);
+        self.inner_loop(&outer, s, trig, p, h, hold)
+    }
+
+    /// The two laws' outer loops, then their inner loops: the same operations as two calls,
+    /// the two flights' chains side by side.
+    fn torque_pair(
+        &mut self,
+        a: AttitudeInputs<'_>,
+        other: &mut Self,
+        b: AttitudeInputs<'_>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let outer_a = self.outer_loop(a.r, a.s, a.h, a.hold);
+        let outer_b = other.outer_loop(b.r, b.s, b.h, b.hold);
+        (
+            self.inner_loop(&outer_a, a.s, a.trig, a.p, a.h, a.hold),
+            other.inner_loop(&outer_b, b.s, b.trig, b.p, b.h, b.hold),
+        )
+    }
+}
+
+/// The outer loop's virtual rate `v` (31) and its derivative.
+struct Outer {
+    v: Vector3<f64>,
+    v_d: Vector3<f64>,
+}
+
+impl IntSmcAttitude {
+    /// Outer loop (27), (31), and the exact derivative of (31) (paper-notes.md); advances
+    /// `int eta_err` unless the axis holds.
+    #[inline(always)]
+    fn outer_loop(&mut self, r: &AttitudeRef, s: &State, h: f64, hold: &[bool; 3]) -> Outer {
         let eta = attitude(s);
         let eta_d = attitude_rate(s);
-        // Outer loop (27), (31), and the exact derivative of (31) (paper-notes.md).
         let e = r.eta - eta;
         let s_w = e + self.int_w * self.k_w;
         let s_w_d = r.eta_d - eta_d + e * self.k_w;
@@ -98,11 +129,26 @@ impl AttitudeLaw for IntSmcAttitude {
                 self.int_w[i] += e[i] * h;
             }
         }
-        // Inner loop (29), (32), with M and C from the measured attitude's trig.
-        let ev = v - eta_d;
+        Outer { v, v_d }
+    }
+
+    /// Inner loop (29), (32), with M and C from the measured attitude's trig; advances
+    /// `int v_err` unless the axis holds.
+    #[inline(always)]
+    fn inner_loop(
+        &mut self,
+        o: &Outer,
+        s: &State,
+        trig: &EulerTrig,
+        p: &QuadParams,
+        h: f64,
+        hold: &[bool; 3],
+    ) -> Vector3<f64> {
+        let eta_d = attitude_rate(s);
+        let ev = o.v - eta_d;
         let s_n = ev + self.int_n * self.k_n;
         let m = trig.mass_matrix(p);
-        let mut tau = m * (v_d + ev * self.k_n) + trig.coriolis_vector(&eta_d, p);
+        let mut tau = m * (o.v_d + ev * self.k_n) + trig.coriolis_vector(&eta_d, p);
         // One scalar tanh per axis, not tanh_lanes: the lanes cost the same on the flight's
         // small arguments and twice as much once an integral saturates a sigmoid.
         for i in 0..3 {

@@ -3,7 +3,7 @@
 use nalgebra::{SMatrix, SVector, Vector3};
 
 use super::guard::all_finite;
-use super::hierarchical::PositionLaw;
+use super::hierarchical::{PositionInputs, PositionLaw};
 use super::{Diagnostics, Gains, NetworkInputs};
 use crate::dynamics::{position, velocity, State};
 use crate::math::{exp, exp_lanes, sqrt};
@@ -381,6 +381,55 @@ impl PositionLaw for RbfnnPosition {
         hold: bool,
         diag: &mut Diagnostics,
     ) -> Vector3<f64> {
+        let part = self.before_network(s, r, p);
+        if !self.use_nn {
+            return part.a;
+        }
+        let basis = self.net.basis_lanes(&part.x);
+        self.with_network(&part, &basis, h, hold, diag)
+    }
+
+    /// The two laws' parts before the network, their bases, then the rest: the same
+    /// operations as two calls, the two flights' chains side by side.
+    fn desired_acceleration_pair(
+        &mut self,
+        a: PositionInputs<'_>,
+        other: &mut Self,
+        b: PositionInputs<'_>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let part_a = self.before_network(a.s, a.r, a.p);
+        let part_b = other.before_network(b.s, b.r, b.p);
+        if !(self.use_nn && other.use_nn) {
+            // The PD law of the baseline: nothing long to interleave.
+            let law = |n: &mut Self, part: &BeforeNetwork, i: PositionInputs<'_>| {
+                if !n.use_nn {
+                    return part.a;
+                }
+                let basis = n.net.basis_lanes(&part.x);
+                n.with_network(part, &basis, i.h, i.hold, i.diag)
+            };
+            return (law(self, &part_a, a), law(other, &part_b, b));
+        }
+        let basis_a = self.net.basis_lanes(&part_a.x);
+        let basis_b = other.net.basis_lanes(&part_b.x);
+        (
+            self.with_network(&part_a, &basis_a, a.h, a.hold, a.diag),
+            other.with_network(&part_b, &basis_b, b.h, b.hold, b.diag),
+        )
+    }
+}
+
+/// Eq. (20) up to the network: `gamma` (eq. 14), `a` without `f_hat`, and the network's input
+/// `X` of eq. (18) zero-padded to four lanes (zero without the network).
+struct BeforeNetwork {
+    gamma: Vector3<f64>,
+    a: Vector3<f64>,
+    x: [f64; 16],
+}
+
+impl RbfnnPosition {
+    #[inline(always)]
+    fn before_network(&self, s: &State, r: &RefSample, p: &QuadParams) -> BeforeNetwork {
         let e = r.pos - position(s);
         let ed = r.vel - velocity(s);
         let gamma = ed + e * self.lam;
@@ -389,9 +438,15 @@ impl PositionLaw for RbfnnPosition {
             a += r.acc * self.accel_ff;
         }
         a[2] += p.g;
+        // X of eq. (18) (the origin-free inputs drop xi_r), zero-padded to four lanes, written
+        // in place.
+        let mut part = BeforeNetwork {
+            gamma,
+            a,
+            x: [0.0; 16],
+        };
         if self.use_nn {
-            // X of eq. (18) (the origin-free inputs drop xi_r), zero-padded to four lanes.
-            let mut x = [0.0; 16];
+            let x = &mut part.x;
             for i in 0..3 {
                 x[i] = e[i];
                 x[3 + i] = ed[i];
@@ -404,17 +459,29 @@ impl PositionLaw for RbfnnPosition {
                     x[9 + i] = r.acc[i];
                 }
             }
-            let basis = self.net.basis_lanes(&x);
-            let (f_hat, w_norm) = if hold {
-                self.net.hold(&SVector::from_fn(|j, _| basis[j]))
-            } else {
-                self.net.step_lanes(&basis, &gamma, h)
-            };
-            a += f_hat;
-            diag.f_hat = f_hat;
-            diag.w_norm = w_norm;
         }
-        a
+        part
+    }
+
+    /// Eq. (20) from its part before the network and the network's basis: `f_hat` (eq. 17)
+    /// and the adaptive law (eq. 21, held with `hold`).
+    #[inline(always)]
+    fn with_network(
+        &mut self,
+        part: &BeforeNetwork,
+        basis: &[f64; LANES],
+        h: f64,
+        hold: bool,
+        diag: &mut Diagnostics,
+    ) -> Vector3<f64> {
+        let (f_hat, w_norm) = if hold {
+            self.net.hold(&SVector::from_fn(|j, _| basis[j]))
+        } else {
+            self.net.step_lanes(basis, &part.gamma, h)
+        };
+        diag.f_hat = f_hat;
+        diag.w_norm = w_norm;
+        part.a + f_hat
     }
 }
 
