@@ -79,8 +79,16 @@ impl AttitudeLaw for IntSmcAttitude {
         h: f64,
         hold: &[bool; 3],
     ) -> Vector3<f64> {
-        let outer = self.outer_loop(r, s, h, hold);
-        self.inner_loop(&outer, s, trig, p, h, hold)
+        let inputs = AttitudeInputs {
+            r,
+            s,
+            trig,
+            p,
+            h,
+            hold,
+        };
+        let outer = self.outer_loop(&inputs);
+        self.inner_loop(&outer, &inputs)
     }
 
     /// The two laws' outer loops, then their inner loops: the same operations as two calls,
@@ -91,11 +99,11 @@ impl AttitudeLaw for IntSmcAttitude {
         other: &mut Self,
         b: AttitudeInputs<'_>,
     ) -> (Vector3<f64>, Vector3<f64>) {
-        let outer_a = self.outer_loop(a.r, a.s, a.h, a.hold);
-        let outer_b = other.outer_loop(b.r, b.s, b.h, b.hold);
+        let outer_a = self.outer_loop(&a);
+        let outer_b = other.outer_loop(&b);
         (
-            self.inner_loop(&outer_a, a.s, a.trig, a.p, a.h, a.hold),
-            other.inner_loop(&outer_b, b.s, b.trig, b.p, b.h, b.hold),
+            self.inner_loop(&outer_a, &a),
+            other.inner_loop(&outer_b, &b),
         )
     }
 }
@@ -110,7 +118,8 @@ impl IntSmcAttitude {
     /// Outer loop (27), (31), and the exact derivative of (31) (paper-notes.md); advances
     /// `int eta_err` unless the axis holds.
     #[inline(always)]
-    fn outer_loop(&mut self, r: &AttitudeRef, s: &State, h: f64, hold: &[bool; 3]) -> Outer {
+    fn outer_loop(&mut self, i: &AttitudeInputs<'_>) -> Outer {
+        let (r, s, h, hold) = (i.r, i.s, i.h, i.hold);
         let eta = attitude(s);
         let eta_d = attitude_rate(s);
         let e = r.eta - eta;
@@ -135,15 +144,8 @@ impl IntSmcAttitude {
     /// Inner loop (29), (32), with M and C from the measured attitude's trig; advances
     /// `int v_err` unless the axis holds.
     #[inline(always)]
-    fn inner_loop(
-        &mut self,
-        o: &Outer,
-        s: &State,
-        trig: &EulerTrig,
-        p: &QuadParams,
-        h: f64,
-        hold: &[bool; 3],
-    ) -> Vector3<f64> {
+    fn inner_loop(&mut self, o: &Outer, i: &AttitudeInputs<'_>) -> Vector3<f64> {
+        let (s, trig, p, h, hold) = (i.s, i.trig, i.p, i.h, i.hold);
         let eta_d = attitude_rate(s);
         let ev = o.v - eta_d;
         let s_n = ev + self.int_n * self.k_n;
