@@ -255,9 +255,10 @@ const FIELD_ALIGN: usize = 64;
 ///
 /// One allocation rather than twelve (twelve separate arrays of 0.04 to 3.8 MB were each
 /// mapped and unmapped anew), and once its arrays are gone it waits as the [`Spare`] for the
-/// next recording: flight after flight, the same pages (no fresh-page faults). It is not advised onto transparent huge pages:
-/// measured on this project's machine (THP `madvise`, defrag `madvise`), a recording that
-/// stays alive while the next flight records took 90 ms instead of 33 ms with huge pages.
+/// next recording: flight after flight, the same pages (no fresh-page faults). It is not
+/// advised onto transparent huge pages: measured on this project's machine (THP `madvise`,
+/// defrag `madvise`), a recording that stays alive while the next flight records took 90 ms
+/// instead of 33 ms with huge pages.
 #[pyclass(frozen, module = "quadctl._core")]
 struct RecordingMemory {
     ptr: std::ptr::NonNull<u8>,
@@ -448,6 +449,7 @@ impl RecordingMemory {
         Ok(())
     }
 }
+
 /// What a flight of `fly_recorded` records into: every `every`-th sample (none when metrics
 /// only), the full-rate metrics, and the abort flag it stops on.
 struct JobRecorder<'a> {
