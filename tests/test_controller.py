@@ -98,6 +98,18 @@ def test_out_receives_the_output_in_place():
             np.testing.assert_array_equal(out, flight.control[k])
     assert np.all(wide[1::2] == 0.0), "a strided out is written only where it views"
 
+    # A subclass whose own assignment raises is written by numpy's copy, not through it (an
+    # assignment would fail after the update had been applied).
+    class NoAssignment(np.ndarray):
+        def __setitem__(self, key, value):
+            raise RuntimeError("no assignment")
+
+    c, twin = quadctl.Controller(), quadctl.Controller()
+    out = np.zeros(4).view(NoAssignment)
+    for t, s, sp in rows[:50]:
+        assert c.update(t, s, sp, out=out) is out
+        np.testing.assert_array_equal(np.asarray(out), twin.update(t, s, sp))
+
     c, twin = quadctl.Controller(), quadctl.Controller()
     t, s, sp = rows[0]
     read_only = np.zeros(4)

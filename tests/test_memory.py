@@ -159,6 +159,65 @@ def test_a_reading_serves_small_recordings_for_a_second(monkeypatch):
     assert len(reads) == 4
 
 
+def test_recordings_approved_from_one_reading_add_up_to_at_most_it(monkeypatch):
+    """Each recording approved from a cached reading is deducted from it, and a changed
+    address-space limit reads again."""
+    reads = []
+
+    def reader():
+        reads.append(1)
+        return 40_000_000, "MemAvailable"
+
+    monkeypatch.setattr(memory, "available_memory", reader)
+    monkeypatch.setattr(memory, "_recent", None)
+    approved = 0
+    for _ in range(12):
+        memory.check_recording(lambda k: 4_000_000, 1, "a test recording")
+        approved += 4_000_000
+    # 4 MB is an eighth of 32 MB: a reading of 40 MB serves its own check and then the next
+    # ones while 32 MB are left (36, then 32): three recordings a reading, 12 MB of its 40.
+    assert len(reads) == 4, len(reads)
+    assert approved == 48_000_000
+    before = len(reads)
+    memory.check_recording(lambda k: 1_000, 1, "a test recording")
+    assert len(reads) == before
+    monkeypatch.setattr(memory, "_address_space_limit", lambda: 123)
+    memory.check_recording(lambda k: 1_000, 1, "a test recording")
+    assert len(reads) == before + 1
+
+
+def test_the_kept_recording_memory_counts_as_available():
+    """The core keeps the memory of the last dropped recording for the next one: under an
+    address-space limit that leaves room for one 100 MB recording, the same flight runs again
+    after the first is dropped, a second ago or not."""
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            textwrap.dedent(
+                """
+                import resource, sys, time, quadctl
+                size = next(int(l.split()[1]) * 1024 for l in open("/proc/self/status") if l.startswith("VmSize:"))
+                limit = size + 160 * 2**20
+                resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+                s = quadctl.scenario("paper-4.1").replace(duration=240.0)  # 100 MB recorded
+                quadctl.simulate(s)
+                kept = quadctl._core.spare_recording_bytes()
+                time.sleep(1.1)
+                r = quadctl.simulate(s)
+                print(kept, r.status)
+                """
+            ),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr
+    kept, status = out.stdout.split()
+    assert int(kept) >= 100_000_000 and status == "completed", out.stdout
+
+
 def test_a_dropped_recording_is_the_next_ones_memory():
     """The memory of a recording whose arrays are gone is kept for the next flight: no fresh
     pages to fault in (a 10 s flight records 4.2 MB: about 1,000 pages if fresh), while a

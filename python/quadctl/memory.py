@@ -15,7 +15,8 @@ What "can still allocate" means (:func:`available_memory`): the smallest of
 
 A source that cannot be read (another operating system, no limit set) is left out; when none
 can be read, nothing is refused. A reading serves the checks of the next second for recordings
-of at most an eighth of it (a loop of short recorded flights does not read ten files a flight).
+of at most an eighth of what is left of it, each deducted (a loop of short recorded flights does
+not read ten files a flight); a changed address-space limit reads again.
 """
 
 from __future__ import annotations
@@ -160,20 +161,32 @@ def _next_nice(k: int) -> int:
 
 
 def check_recording(
-    bytes_for: Callable[[int | None], int], every: int | None, what: str, hint: str | None = None
+    bytes_for: Callable[[int | None], int],
+    every: int | None,
+    what: str,
+    hint: str | None = None,
+    reuses_spare: bool = False,
 ) -> None:
     """Refuse a recording that does not fit: ``bytes_for(every)`` is what keeping every
     ``every``-th sample takes (``every=None``: metrics only). The message names the size, what
     is available and the smallest decimation ``k`` in 1, 2, 5, 10, 20, ... whose recording
-    would take at most half of that, unless ``hint`` says what to do instead."""
+    would take at most half of that, unless ``hint`` says what to do instead. With
+    ``reuses_spare`` (a single flight of the Rust core) the memory the core keeps from the last
+    dropped recording counts as available: that flight reuses it or frees it first."""
     if every is None:
         return
     needed = bytes_for(every)
     if _fits_recent_reading(needed):
         return
     available, source = available_memory()
-    _remember(available)
-    if available is None or needed <= available:
+    if available is None:
+        _remember(None)
+        return
+    # What is left of the reading once this recording is made (the spare is this flight's only).
+    _remember(max(0, available - needed))
+    if reuses_spare:
+        available += _core.spare_recording_bytes()
+    if needed <= available:
         return
     if hint is None:
         hint = _decimation_hint(bytes_for, every, available / 2)
@@ -183,31 +196,49 @@ def check_recording(
     )
 
 
-# The last reading of `available_memory` and when it was taken: reading it means about ten
-# files of /proc and /sys (0.2 ms), as much as a 0.5 s flight takes to fly, so a loop of short
-# recorded flights reuses a reading for a second while a recording needs at most an eighth of it.
+# The last reading of `available_memory`, when it was taken, under which address-space limit,
+# and what is left of it: reading it means about ten files of /proc and /sys (0.2 ms), as much
+# as a 0.5 s flight takes to fly, so a loop of short recorded flights reuses a reading for a
+# second while a recording needs at most an eighth of what is left; each recording approved so
+# deducts its size (the sum stays within the reading), and a changed RLIMIT_AS reads again.
 _RECENT_SECONDS = 1.0
 _RECENT_SHARE = 8
-_recent: tuple[Callable[[], tuple[int | None, str]], float, int | None] | None = None
+_recent: tuple[Callable[[], tuple[int | None, str]], int, float, int] | None = None
+
+
+def _address_space_limit() -> int:
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not POSIX
+        return -1
+    return resource.getrlimit(resource.RLIMIT_AS)[0]
 
 
 def _remember(available: int | None) -> None:
     global _recent
-    _recent = (available_memory, time.monotonic(), available)
+    if available is None:
+        _recent = None
+    else:
+        _recent = (available_memory, _address_space_limit(), time.monotonic(), available)
 
 
 def _fits_recent_reading(needed: int) -> bool:
-    """Whether a reading of the last second (by the same ``available_memory``) leaves room for
-    ``needed`` bytes eight times over."""
+    """Whether a reading of the last second (by the same ``available_memory``, under the same
+    address-space limit) leaves room for ``needed`` bytes eight times over; if so, they are
+    deducted from it."""
+    global _recent
     if _recent is None:
         return False
-    reader, when, available = _recent
-    return (
+    reader, limit, when, left = _recent
+    fits = (
         reader is available_memory
-        and available is not None
+        and limit == _address_space_limit()
         and time.monotonic() - when < _RECENT_SECONDS
-        and needed * _RECENT_SHARE <= available
+        and needed * _RECENT_SHARE <= left
     )
+    if fits:
+        _recent = (reader, limit, when, left - needed)
+    return fits
 
 
 def _decimation_hint(bytes_for: Callable[[int | None], int], every: int, budget: float) -> str:

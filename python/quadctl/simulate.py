@@ -73,7 +73,7 @@ def simulate(
     every = record_every(record)
     steps = scenario.steps
     if backend == "rust":
-        check_recording(lambda k: recorded_bytes(steps, k), every, f"simulate({scenario.name!r})")
+        check_recording(lambda k: recorded_bytes(steps, k), every, f"simulate({scenario.name!r})", reuses_spare=True)
         raw = _core.simulate(flight_config(scenario), gains_config(scenario.gains), controller, every)
         return result_from_core(scenario, controller, raw)
     from .metrics import compute_metrics, onsets_of

@@ -81,8 +81,8 @@ pub enum OutArray<'py> {
     /// Exactly a `numpy.ndarray` of shape `(N,)`, numpy's native float64, writeable: its data
     /// pointer and stride (the per-update fast path, the counterpart of [`float64_vector`]).
     Native { data: *mut u8, stride: isize },
-    /// Another writeable 1-D float64 array of `N` values (a subclass, a strided view, another
-    /// byte order), written by numpy's own assignment `out[...] = values`.
+    /// Another writeable 1-D float64 array of `N` values (a subclass, another byte order),
+    /// written by numpy's copy with casting.
     General(Bound<'py, PyAny>),
 }
 
@@ -141,8 +141,24 @@ impl<'py> OutArray<'py> {
                 Ok(())
             },
             Self::General(arr) => {
+                // numpy's own copy with casting (`PyArray_CopyInto`), not `out[...] = values`:
+                // an assignment would run a subclass's `__setitem__`, which could fail after
+                // the update has been applied.
                 let py = arr.py();
-                arr.set_item(py.Ellipsis(), float64_array(py, values)?)
+                let src = float64_array(py, values)?;
+                // SAFETY: both are live arrays (`of` checked `arr`: float64, shape (N,),
+                // writeable); the copy runs no Python code.
+                let status = unsafe {
+                    npyffi::PY_ARRAY_API.PyArray_CopyInto(
+                        py,
+                        arr.as_ptr() as *mut npyffi::PyArrayObject,
+                        src.as_ptr() as *mut npyffi::PyArrayObject,
+                    )
+                };
+                if status < 0 {
+                    return Err(PyErr::fetch(py));
+                }
+                Ok(())
             }
         }
     }

@@ -313,15 +313,32 @@ impl Spare {
     /// Largest block kept (a 40 s flight at 1 kHz records 16.7 MB).
     const MAX_BYTES: usize = 128 << 20;
 
-    /// The spare block if it has room for `layout` (taken out of the slot), or `None`.
+    /// The spare block for a recording of `layout`, taken out of the slot: if it has room and
+    /// is at most four times the size (a small recording does not keep a large block alive).
+    /// A spare that does not suit is freed, so that the memory check's count of what is free
+    /// ([`bytes`](Self::bytes)) holds.
     fn take(layout: std::alloc::Layout) -> Option<Block> {
-        let mut slot = SPARE.lock().unwrap_or_else(|e| e.into_inner());
-        match slot.as_ref() {
-            Some(b) if b.layout.size() >= layout.size() && b.layout.align() == layout.align() => {
-                slot.take()
-            }
-            _ => None,
+        let spare = SPARE.lock().unwrap_or_else(|e| e.into_inner()).take()?;
+        let size = spare.layout.size();
+        if size >= layout.size()
+            && size / 4 <= layout.size()
+            && spare.layout.align() == layout.align()
+        {
+            Some(spare)
+        } else {
+            spare.free();
+            None
         }
+    }
+
+    /// The size of the spare block (0 if none): memory this process holds that the next
+    /// recording reuses or frees before it allocates.
+    fn bytes() -> usize {
+        SPARE
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .as_ref()
+            .map_or(0, |b| b.layout.size())
     }
 
     /// Keep `block` as the spare (freeing the one it replaces), or free it if it is too large.
@@ -765,6 +782,13 @@ pub fn simulate<'py>(
     }
 }
 
+/// Bytes of recording memory this process keeps for the next `simulate` (the [`Spare`]): the
+/// memory check counts them as available.
+#[pyfunction]
+pub fn spare_recording_bytes() -> usize {
+    Spare::bytes()
+}
+
 /// Fly many `(flight, gains, controller)` jobs on `workers` threads with the GIL released.
 /// A job whose configuration the core refuses gets a row with `status = "invalid"` and the
 /// reason; a flight that fails inside the core a row with `status = "error"`.
@@ -817,6 +841,10 @@ pub fn simulate_batch<'py>(
             Ok(job) => job.run(every, cfg, &abort),
             Err(message) => Err(Failure::Invalid(message.clone())),
         };
+        // With fewer than two jobs a worker, pairs would leave workers idle: one a thread then.
+        if parsed.len() < 2 * workers {
+            return Ok(pool.install(|| parsed.par_iter().map(one).collect()));
+        }
         Ok::<_, String>(pool.install(|| {
             let pairs: Vec<Vec<Result<FlightOutput, Failure>>> = parsed
                 .par_chunks(2)
