@@ -373,8 +373,17 @@ pub fn fly_pair<C: Controller, RA: Recorder, RB: Recorder>(
     let mut a = InFlight::new(&fa, controller_a, recorder_a);
     let mut b = InFlight::new(&fb, controller_b, recorder_b);
     let paired = a.sensors.is_perfect() && b.sensors.is_perfect();
+    // A sweep's flights often fly the same reference: sampled once for both then.
+    let same_reference = fa.trajectory == fb.trajectory && fa.period() == fb.period();
     loop {
-        let (ca, cb) = match (a.prepare(), b.prepare()) {
+        let pa = a.prepare();
+        let pb = if same_reference && a.k == b.k {
+            b.r = a.r;
+            b.prepare_with_reference()
+        } else {
+            b.prepare()
+        };
+        let (ca, cb) = match (pa, pb) {
             (ControlFlow::Continue(()), ControlFlow::Continue(())) => {
                 let (ua, ub) = if paired {
                     let (ta, tb) = (a.k as f64 * a.h, b.k as f64 * b.h);
@@ -540,9 +549,16 @@ impl<'a, C: Controller, R: Recorder> InFlight<'a, C, R> {
     /// what the controller sees, checked.
     #[inline(always)]
     fn prepare(&mut self) -> ControlFlow<Outcome> {
-        let (flight, k, h) = (self.flight, self.k, self.h);
+        self.r = self.flight.trajectory.sample(self.k as f64 * self.h);
+        self.prepare_with_reference()
+    }
+
+    /// [`prepare`](Self::prepare) with the reference of period `k` already in `r` (a partner
+    /// flight on the same trajectory and time grid sampled it: the same bits).
+    #[inline(always)]
+    fn prepare_with_reference(&mut self) -> ControlFlow<Outcome> {
+        let (k, h) = (self.k, self.h);
         let t = k as f64 * h;
-        self.r = flight.trajectory.sample(t);
         if k.is_multiple_of(STOP_CHECK_PERIODS) && !self.recorder.keep_going() {
             return ControlFlow::Break(stopped(Status::Interrupted, k, h, t, None));
         }

@@ -6,6 +6,7 @@ use quadctl_core::closed_loop::{fly_pair, Recorder, Sample};
 use quadctl_core::controller::gain_rule::vehicle_gains;
 use quadctl_core::plant::aero::{Air, Wind};
 use quadctl_core::plant::sensors::{SensorNoise, Sensors};
+use quadctl_core::trajectory::Harmonic;
 use quadctl_core::*;
 
 /// The bits of every sample a flight records, folded into one number (FNV-1a), and how many.
@@ -86,13 +87,25 @@ fn flights() -> Vec<(Flight, ControllerKind, Gains)> {
                     }
                     _ => {}
                 }
-                let flight = Flight {
+                let mut flight = Flight {
                     params: v.params,
                     duration: [0.3, 0.25, 0.4][(n + variant) % 3],
                     substeps: 1 + (variant % 2),
                     plant,
                     ..Flight::paper_4_1()
                 };
+                // Other references and rates than the partner's, now and then (a pair on the
+                // same reference and time grid samples it once).
+                match variant {
+                    1 => {
+                        flight.trajectory = AnyTrajectory::Harmonic(Harmonic {
+                            omega: 0.3,
+                            ..Harmonic::paper_4_1()
+                        })
+                    }
+                    2 => flight.rate_hz = 500.0,
+                    _ => {}
+                }
                 // The paper's gains on every vehicle (a small one is lost with them: a flight
                 // that ends early), and the gain rule's.
                 let gains = if variant == 0 {
