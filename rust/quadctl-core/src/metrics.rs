@@ -418,9 +418,6 @@ impl MetricsRecorder {
         let after_att = ErrorStats::from_parts(&self.after, &after, 1);
         let final_pos = ErrorStats::from_parts(&self.last, &last, 0);
         let final_att = ErrorStats::from_parts(&self.last, &last, 1);
-        let h = if all_pos.n >= 2 { self.h } else { 0.0 };
-        let scale = |v: [f64; 3]| [v[0] * h, v[1] * h, v[2] * h];
-        let n = all_pos.n.max(1) as f64;
         let mut recovery = [f64::NAN; 6];
         for (c, window) in self.channel_window.iter().enumerate() {
             let Some(w) = window.map(|i| &self.windows[i]) else {
@@ -435,11 +432,61 @@ impl MetricsRecorder {
                 Some(k) => (k + 1) as f64 * self.h - w.onset,
             };
         }
+        Totals {
+            h: self.h,
+            pos: [&all_pos, &after_pos, &final_pos],
+            att: [&all_att, &after_att, &final_att],
+            last_norm2: [self.last_pos_norm2, self.last_att_norm2],
+            recovery,
+            effort: self.effort,
+            chatter: self.chatter,
+            rotor_w_max: self.rotor_w_max,
+            counts: [self.infeasible, self.negative, self.over],
+            at_min: self.at_min,
+            at_max: self.at_max,
+        }
+        .metrics()
+    }
+}
+
+/// What a flight's samples add up to, from which its [`FlightMetrics`] follow: the error
+/// statistics of every sample, of those after the transient and of the final window, the
+/// recovery times, the control's sums and the rotor counts.
+struct Totals<'a> {
+    /// The control period (s).
+    h: f64,
+    /// Position and attitude errors: all samples, after the transient, the final window.
+    pos: [&'a ErrorStats; 3],
+    att: [&'a ErrorStats; 3],
+    /// Squared position and attitude error norms of the last sample.
+    last_norm2: [f64; 2],
+    recovery: [f64; 6],
+    /// `sum u_c^2` and `sum |u_c(k) - u_c(k-1)|`.
+    effort: [f64; 4],
+    chatter: [f64; 4],
+    /// The largest non-negative squared demand (NaN if none).
+    rotor_w_max: f64,
+    /// Samples with an infeasible, a negative, an over-limit demand.
+    counts: [u64; 3],
+    at_min: [u64; 4],
+    at_max: [u64; 4],
+}
+
+impl Totals<'_> {
+    /// The metrics (docs/metrics.md): integrals scale by `h` once there are two samples, shares
+    /// divide by the number of samples.
+    fn metrics(&self) -> FlightMetrics {
+        let [all_pos, after_pos, final_pos] = self.pos;
+        let [all_att, after_att, final_att] = self.att;
+        let h = if all_pos.n >= 2 { self.h } else { 0.0 };
+        let scale = |v: [f64; 3]| [v[0] * h, v[1] * h, v[2] * h];
+        let n = all_pos.n.max(1) as f64;
+        let [infeasible, negative, over] = self.counts;
         FlightMetrics {
-            pos: (&all_pos).into(),
-            att: (&all_att).into(),
-            pos_after_transient: (&after_pos).into(),
-            att_after_transient: (&after_att).into(),
+            pos: all_pos.into(),
+            att: all_att.into(),
+            pos_after_transient: after_pos.into(),
+            att_after_transient: after_att.into(),
             pos_iae: scale(all_pos.abs),
             pos_ise: scale(all_pos.sq),
             att_iae: scale(all_att.abs),
@@ -448,20 +495,15 @@ impl MetricsRecorder {
             steady_state_pos_total: final_pos.rms_total(),
             steady_state_att: final_att.rms(),
             steady_state_att_total: final_att.rms_total(),
-            final_pos_error: sqrt(self.last_pos_norm2),
-            final_att_error: sqrt(self.last_att_norm2),
-            recovery,
-            control_effort: [
-                self.effort[0] * h,
-                self.effort[1] * h,
-                self.effort[2] * h,
-                self.effort[3] * h,
-            ],
+            final_pos_error: sqrt(self.last_norm2[0]),
+            final_att_error: sqrt(self.last_norm2[1]),
+            recovery: self.recovery,
+            control_effort: self.effort.map(|e| e * h),
             chattering: self.chatter,
             rotor_speed_max: sqrt(self.rotor_w_max),
-            rotor_infeasible_share: self.infeasible as f64 / n,
-            rotor_negative_share: self.negative as f64 / n,
-            rotor_over_limit_share: self.over as f64 / n,
+            rotor_infeasible_share: infeasible as f64 / n,
+            rotor_negative_share: negative as f64 / n,
+            rotor_over_limit_share: over as f64 / n,
             rotor_at_min_share: self.at_min.map(|c| c as f64 / n),
             rotor_at_max_share: self.at_max.map(|c| c as f64 / n),
         }
@@ -603,7 +645,9 @@ mod tests {
         use crate::closed_loop::{Flight, Recorder, Sample};
         use crate::dynamics::{attitude, EulerTrig};
         use crate::math::sqrt;
-        use crate::metrics::{ErrorStats, FlightMetrics, MetricsConfig, AT_LIMIT_TOLERANCE};
+        use crate::metrics::{
+            ErrorStats, FlightMetrics, MetricsConfig, Totals, AT_LIMIT_TOLERANCE,
+        };
         use crate::mixer::Layout;
         use crate::params::QuadParams;
         use crate::plant::rotors::{demanded_squared_speeds, signed_speeds};
@@ -730,9 +774,6 @@ mod tests {
 
             /// The metrics of the samples seen so far.
             pub fn finish(&self) -> FlightMetrics {
-                let h = if self.all_pos.n >= 2 { self.h } else { 0.0 };
-                let scale = |v: [f64; 3]| [v[0] * h, v[1] * h, v[2] * h];
-                let n = self.all_pos.n.max(1) as f64;
                 let mut recovery = [f64::NAN; 6];
                 for (c, w) in self.windows.iter().enumerate() {
                     if !w.active || w.samples == 0 {
@@ -744,36 +785,20 @@ mod tests {
                         Some(k) => (k + 1) as f64 * self.h - w.onset,
                     };
                 }
-                FlightMetrics {
-                    pos: (&self.all_pos).into(),
-                    att: (&self.all_att).into(),
-                    pos_after_transient: (&self.after_pos).into(),
-                    att_after_transient: (&self.after_att).into(),
-                    pos_iae: scale(self.all_pos.abs),
-                    pos_ise: scale(self.all_pos.sq),
-                    att_iae: scale(self.all_att.abs),
-                    att_ise: scale(self.all_att.sq),
-                    steady_state_pos: self.final_pos.rms(),
-                    steady_state_pos_total: self.final_pos.rms_total(),
-                    steady_state_att: self.final_att.rms(),
-                    steady_state_att_total: self.final_att.rms_total(),
-                    final_pos_error: sqrt(self.last_pos_norm2),
-                    final_att_error: sqrt(self.last_att_norm2),
+                Totals {
+                    h: self.h,
+                    pos: [&self.all_pos, &self.after_pos, &self.final_pos],
+                    att: [&self.all_att, &self.after_att, &self.final_att],
+                    last_norm2: [self.last_pos_norm2, self.last_att_norm2],
                     recovery,
-                    control_effort: [
-                        self.effort[0] * h,
-                        self.effort[1] * h,
-                        self.effort[2] * h,
-                        self.effort[3] * h,
-                    ],
-                    chattering: self.chatter,
-                    rotor_speed_max: sqrt(self.rotor_w_max),
-                    rotor_infeasible_share: self.infeasible as f64 / n,
-                    rotor_negative_share: self.negative as f64 / n,
-                    rotor_over_limit_share: self.over as f64 / n,
-                    rotor_at_min_share: self.at_min.map(|c| c as f64 / n),
-                    rotor_at_max_share: self.at_max.map(|c| c as f64 / n),
+                    effort: self.effort,
+                    chatter: self.chatter,
+                    rotor_w_max: self.rotor_w_max,
+                    counts: [self.infeasible, self.negative, self.over],
+                    at_min: self.at_min,
+                    at_max: self.at_max,
                 }
+                .metrics()
             }
         }
 
