@@ -16,12 +16,15 @@ from quadctl import batch, memory
 LIMIT = 3 * 2**30  # a 3 GiB address space: the interpreter and numpy fit, 7 GB of arrays do not
 
 
+def _run(code: str) -> subprocess.CompletedProcess:
+    """``code`` in a fresh interpreter."""
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, timeout=120)
+
+
 def _run_limited(code: str) -> subprocess.CompletedProcess:
     """``code`` in a fresh interpreter whose address space is limited to ``LIMIT``."""
     prelude = f"import resource\nresource.setrlimit(resource.RLIMIT_AS, ({LIMIT}, {LIMIT}))\n"
-    return subprocess.run(
-        [sys.executable, "-c", prelude + textwrap.dedent(code)], capture_output=True, text=True, timeout=120
-    )
+    return _run(prelude + textwrap.dedent(code))
 
 
 def test_a_flight_too_large_for_the_memory_limit_is_refused_cleanly():
@@ -190,28 +193,19 @@ def test_the_kept_recording_memory_counts_as_available():
     """The core keeps the memory of the last dropped recording for the next one: under an
     address-space limit that leaves room for one 100 MB recording, the same flight runs again
     after the first is dropped, a second ago or not."""
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            textwrap.dedent(
-                """
-                import resource, sys, time, quadctl
-                size = next(int(l.split()[1]) * 1024 for l in open("/proc/self/status") if l.startswith("VmSize:"))
-                limit = size + 160 * 2**20
-                resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-                s = quadctl.scenario("paper-4.1").replace(duration=240.0)  # 100 MB recorded
-                quadctl.simulate(s)
-                kept = quadctl._core.spare_recording_bytes()
-                time.sleep(1.1)
-                r = quadctl.simulate(s)
-                print(kept, r.status)
-                """
-            ),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
+    out = _run(
+        """
+        import resource, sys, time, quadctl
+        size = next(int(l.split()[1]) * 1024 for l in open("/proc/self/status") if l.startswith("VmSize:"))
+        limit = size + 160 * 2**20
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        s = quadctl.scenario("paper-4.1").replace(duration=240.0)  # 100 MB recorded
+        quadctl.simulate(s)
+        kept = quadctl._core.spare_recording_bytes()
+        time.sleep(1.1)
+        r = quadctl.simulate(s)
+        print(kept, r.status)
+        """
     )
     assert out.returncode == 0, out.stderr
     kept, status = out.stdout.split()

@@ -58,6 +58,12 @@ impl EulerTrig {
         // Roll and pitch stay small: one SSE2 pair. Yaw goes its own way.
         let ([sf, st], [cf, ct]) = sincos_lanes([eta[0], eta[1]]);
         let (sp, cp) = sincos(eta[2]);
+        Self::from_lanes([sf, st, sp], [cf, ct, cp])
+    }
+
+    /// From the sines and the cosines of `[phi, theta, psi]`.
+    #[inline(always)]
+    pub(crate) fn from_lanes([sf, st, sp]: [f64; 3], [cf, ct, cp]: [f64; 3]) -> Self {
         Self {
             sf,
             cf,
@@ -75,20 +81,13 @@ impl EulerTrig {
     /// [`SHIFT_LIMIT`](crate::math::SHIFT_LIMIT) takes the full `sincos` of the rounded sum.
     #[inline(always)]
     pub fn shifted(&self, eta: &Vector3<f64>, delta: &Vector3<f64>) -> Self {
-        let ([sf, st, sp], [cf, ct, cp]) = sincos_shifted(
+        let (s, c) = sincos_shifted(
             [eta[0], eta[1], eta[2]],
             [self.sf, self.st, self.sp],
             [self.cf, self.ct, self.cp],
             [delta[0], delta[1], delta[2]],
         );
-        Self {
-            sf,
-            cf,
-            st,
-            ct,
-            sp,
-            cp,
-        }
+        Self::from_lanes(s, c)
     }
 
     /// `eta_dd` of eq. (26), `M^-1 (tau - C eta_d - D_eta)`, in the equivalent Newton-Euler
@@ -559,14 +558,7 @@ impl StageSines {
 /// The [`EulerTrig`] of the first three lanes.
 #[inline(always)]
 fn trig_of(s: &[f64; 4], c: &[f64; 4]) -> EulerTrig {
-    EulerTrig {
-        sf: s[0],
-        cf: c[0],
-        st: s[1],
-        ct: c[1],
-        sp: s[2],
-        cp: c[2],
-    }
+    EulerTrig::from_lanes([s[0], s[1], s[2]], [c[0], c[1], c[2]])
 }
 
 /// Linear drag towards the wind's velocity, `F = -D (xi_d - v_wind)` (N, earth frame).

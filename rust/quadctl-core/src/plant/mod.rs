@@ -122,14 +122,27 @@ pub fn rigid_body_period(
     force: Vector3<f64>,
     torque: Vector3<f64>,
 ) -> State {
+    let held = ideal_held_input(p, uncertainty, u, force, torque);
+    let mut f = held.rhs(p).with_first_trig(trig);
+    rk4_substeps_staged(&mut f, k as f64 * h, s, h, substeps)
+}
+
+/// What the ideal plant of `p` holds over a period: `u` applied exactly, the disturbance
+/// `force`/`torque`, the uncertainty if it acts.
+#[inline(always)]
+fn ideal_held_input(
+    p: &QuadParams,
+    uncertainty: bool,
+    u: &[f64; 4],
+    force: Vector3<f64>,
+    torque: Vector3<f64>,
+) -> HeldInput {
     let ext = External {
         force,
         torque,
         uncertainty,
     };
-    let held = HeldInput::new(u, p, &ext);
-    let mut f = held.rhs(p).with_first_trig(trig);
-    rk4_substeps_staged(&mut f, k as f64 * h, s, h, substeps)
+    HeldInput::new(u, p, &ext)
 }
 
 /// The rigid body with four lagging rotors (16 states) under a [`HeldInput`] whose thrust and
@@ -389,12 +402,7 @@ impl Plant {
             return (a.step_input(xa, ia), b.step_input(xb, ib));
         }
         let held = |plant: &Plant, i: &StepInput| {
-            let ext = External {
-                force: i.force,
-                torque: i.torque,
-                uncertainty: plant.uncertainty,
-            };
-            HeldInput::new(&i.u, &plant.params, &ext)
+            ideal_held_input(&plant.params, plant.uncertainty, &i.u, i.force, i.torque)
         };
         let (held_a, held_b) = (held(a, ia), held(b, ib));
         let mut fa = held_a.rhs(&a.params).with_first_trig(Some(&ia.trig));
