@@ -15,7 +15,9 @@
 //! double-double; the quotient is refined once with the exact residual `E - q (E + 2)`
 //! ([`two_prod`]), so it is one rounding away from the quotient of the double-doubles. (That
 //! path is accurate for small `|x|` too, but three times the work of the polynomial, which is
-//! what the controllers' sigmoids mostly need.)
+//! what the controllers' sigmoids mostly need.) From `|x| >= 19.1` on, where the quotient is
+//! exactly 1, `tanh x` is the sign of `x`: a sigmoid saturated by a wound-up integral costs a
+//! comparison.
 
 use super::dd::{fast_two_sum, two_prod, two_sum};
 use super::trig::SHIFT;
@@ -35,6 +37,10 @@ const EXP_HIGH: f64 = 710.0;
 const EXP_LOW: f64 = -746.0;
 /// `tanh x` rounds to 1 for `|x| > 19.1`; arguments are clamped to this.
 const TANH_HIGH: f64 = 22.0;
+/// From here on `tanh |x|` is 1 as a double (`1 - tanh x = 2 / (e^(2x) + 1) < 2^-54` for
+/// `x > 55 ln(2) / 2 = 19.0615...`), and the quotient path returns exactly 1 (tested): a
+/// saturated sigmoid (an integral that has wound up) takes the sign alone.
+const TANH_ONE: f64 = 19.1;
 
 /// `E(r)` of `e^r = 1 + r + r^2 E(r)`, `E0 + E1 r + ... + E11 r^11`.
 const E0: f64 = 0.5;
@@ -166,25 +172,34 @@ fn tanh_quotient(x: f64) -> f64 {
 /// `tanh x`.
 #[inline]
 pub fn tanh(x: f64) -> f64 {
-    if x.abs() < TANH_SMALL {
+    let ax = x.abs();
+    if ax < TANH_SMALL {
         tanh_small(x)
-    } else {
+    } else if ax < TANH_ONE || x.is_nan() {
         tanh_quotient(x)
+    } else {
+        1.0f64.copysign(x)
     }
 }
 
 /// `tanh x_i` for every lane: bit-identical to [`tanh`] lane by lane (vectorised; when some
-/// lane is beyond 1/2, both paths run and each lane takes its own).
+/// lane needs the quotient, both paths run and each lane takes its own).
 #[inline]
 pub fn tanh_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
     let mut out = [0.0; N];
     for i in 0..N {
-        out[i] = tanh_small(x[i]);
+        let ax = x[i].abs();
+        out[i] = if ax < TANH_ONE {
+            tanh_small(x[i])
+        } else {
+            1.0f64.copysign(x[i])
+        };
     }
-    if x.iter().any(|v| v.abs() >= TANH_SMALL || v.is_nan()) {
+    let quotient = |v: &f64| (TANH_SMALL..TANH_ONE).contains(&v.abs()) || v.is_nan();
+    if x.iter().any(quotient) {
         for i in 0..N {
             let q = tanh_quotient(x[i]);
-            out[i] = if x[i].abs() < TANH_SMALL { out[i] } else { q };
+            out[i] = if quotient(&x[i]) { q } else { out[i] };
         }
     }
     out
@@ -285,14 +300,46 @@ mod tests {
     }
 
     #[test]
+    fn saturated_tanh_is_the_quotient() {
+        // Every double from TANH_ONE to TANH_HIGH in steps of about 2^-40 (and both ends): the
+        // quotient the sign replaces is exactly 1 there, so the shortcut changes no result.
+        let (lo, hi) = (TANH_ONE.to_bits(), TANH_HIGH.to_bits());
+        let step = ((hi - lo) / 2_000_000).max(1);
+        let mut b = lo;
+        while b <= hi {
+            let x = f64::from_bits(b);
+            assert_eq!(tanh_quotient(x), 1.0, "{x}");
+            assert_eq!(tanh_quotient(-x).to_bits(), (-1.0f64).to_bits(), "{x}");
+            b += step;
+        }
+        assert_eq!(tanh_quotient(22.0), 1.0);
+        for x in [TANH_ONE, 20.0, 22.0, 1e300, f64::INFINITY] {
+            assert_eq!(tanh(x).to_bits(), tanh_quotient(x).to_bits(), "{x}");
+            assert_eq!(tanh(-x).to_bits(), tanh_quotient(-x).to_bits(), "{x}");
+        }
+        // Just below TANH_ONE the quotient is already 1 too; the last double below 1 is
+        // reached at 19.06 (55 ln(2) / 2).
+        assert_eq!(tanh(f64::from_bits(TANH_ONE.to_bits() - 1)), 1.0);
+        assert!(tanh(19.05) < 1.0);
+    }
+
+    #[test]
     fn lanes_are_the_scalar_functions() {
         let mut seed = 9;
         let x: [f64; 9] = core::array::from_fn(|i| match i {
             0 => -0.0,
             1 => f64::NAN,
             2 => -800.0,
+            3 => 19.1,
+            4 => -25.0,
             _ => 40.0 * lcg(&mut seed) - 20.0,
         });
+        // No lane in the quotient's range: the small and the saturated lanes alone.
+        let y = [0.1, 25.0, -30.0, -0.0];
+        let ty = tanh_lanes(y);
+        for i in 0..y.len() {
+            assert_eq!(ty[i].to_bits(), tanh(y[i]).to_bits(), "{}", y[i]);
+        }
         let e = exp_lanes(x);
         let t = tanh_lanes(x);
         for i in 0..x.len() {
