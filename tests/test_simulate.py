@@ -147,6 +147,24 @@ def test_a_single_flight_records_what_a_batch_records_bit_for_bit(name, record):
     assert repr(one.metrics) == repr(other.metrics)  # NaN where no sample counts
 
 
+def test_the_noise_column_is_recorded_with_noise_and_zeros_without():
+    """A flight without disturbance noise does not write its all-zero noise column (its array
+    is numpy's zeros); with noise the column is written, and both equal the batch's bit for
+    bit."""
+    quiet = quadctl.scenario("paper-4.1")
+    noisy = quiet.replace(noise=quadctl.Noise(sd=(1.0, 0.5, 0.0, 0.1, 0.1, 0.02), seed=7))
+    for s, any_noise in [(quiet, False), (noisy, True)]:
+        one = quadctl.simulate(s)
+        (other,) = quadctl.batch.simulate([s], workers=1, record="full").results
+        a, b = one.diagnostics["noise"], other.diagnostics["noise"]
+        assert one.status == "completed", one.message
+        assert a.shape == b.shape == (s.steps + 1, 6) and a.dtype == np.float64
+        assert a.tobytes() == b.tobytes()
+        assert bool(a.any()) == any_noise
+        assert a.flags.c_contiguous and a.flags.writeable
+        assert one.state.tobytes() == other.state.tobytes()
+
+
 def test_a_diverged_flight_keeps_the_rows_it_flew():
     """A flight that stops early shows only the samples it recorded, in arrays of that length."""
     s = quadctl.scenario("paper-4.1").replace(gains={"adapt": 1e5})
