@@ -147,6 +147,26 @@ def test_a_single_flight_records_what_a_batch_records_bit_for_bit(name, record):
     assert repr(one.metrics) == repr(other.metrics)  # NaN where no sample counts
 
 
+def test_reused_and_fresh_recording_memory_hold_the_same_bits():
+    """A recording into memory an earlier one left (written with non-temporal stores) and one
+    into fresh memory (ordinary stores, while the earlier result is alive) hold the same bits."""
+    s = quadctl.scenario("paper-4.1").replace(duration=31.0)
+    first = quadctl.simulate(s)
+    fresh = quadctl.simulate(s)  # `first` still holds its memory
+    fields = ("t", "state", "reference", "control", "rotor_commands", "rotor_speeds")
+
+    def arrays(r):
+        return [getattr(r, f) for f in fields] + [r.diagnostics[f] for f in r.diagnostics]
+
+    kept = [a.copy() for a in arrays(first)]
+    del first
+    assert quadctl._core.spare_recording_bytes() > 0
+    reused = quadctl.simulate(s)
+    assert quadctl._core.spare_recording_bytes() == 0  # it took the spare
+    for r in (fresh, reused):
+        assert [a.tobytes() for a in arrays(r)] == [a.tobytes() for a in kept]
+
+
 def test_the_noise_column_is_recorded_with_noise_and_zeros_without():
     """A flight without disturbance noise does not write its all-zero noise column (its array
     is numpy's zeros); with noise the column is written, and both equal the batch's bit for

@@ -4,6 +4,7 @@
 //! e.g. the numpy arrays a Python flight returns, so that nothing is copied or moved after the
 //! flight).
 
+use core::marker::PhantomData;
 use core::mem::MaybeUninit;
 
 use crate::closed_loop::{Flight, Recorder, Sample};
@@ -251,21 +252,57 @@ pub struct ShapeError {
     pub len: usize,
 }
 
+/// How a [`ColumnRecorder`] writes the values of a row into its arrays. The values are the
+/// same whichever way; only the path to memory differs.
+pub trait RowStore {
+    /// `*dst = src`.
+    fn store<const N: usize>(dst: &mut [MaybeUninit<f64>; N], src: &[f64; N]);
+}
+
+/// Ordinary stores, through the cache: the default, and the right one for memory that is
+/// fresh (its first write faults the page in, and the cache keeps the line it zeroed).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CachedStores;
+
+impl RowStore for CachedStores {
+    #[inline(always)]
+    fn store<const N: usize>(dst: &mut [MaybeUninit<f64>; N], src: &[f64; N]) {
+        // One array store (a block copy), not N element writes.
+        *dst = src.map(MaybeUninit::new);
+    }
+}
+
 /// Keeps every `every`-th sample (`k % every == 0`) of a flight, as [`TrajectoryRecorder`]
 /// does, bit for bit, but in arrays its caller owns: row `i` of each array is the `i`-th kept
 /// sample, and [`len`](Self::len) rows are written. Samples beyond the arrays' capacity are
-/// not kept (a flight of `steps` periods keeps `steps / every + 1`).
+/// not kept (a flight of `steps` periods keeps `steps / every + 1`). `S` is how the rows
+/// reach memory ([`CachedStores`] unless the caller brings its own, e.g. non-temporal
+/// stores for memory it reuses: the bindings do).
 #[derive(Debug)]
-pub struct ColumnRecorder<'a> {
+pub struct ColumnRecorder<'a, S = CachedStores> {
     every: u64,
     len: usize,
     cols: Columns<'a>,
     params: QuadParams,
+    stores: PhantomData<S>,
 }
 
 impl<'a> ColumnRecorder<'a> {
-    /// A recorder for `flight` keeping every `every`-th sample in `cols`.
+    /// A recorder for `flight` keeping every `every`-th sample in `cols`, with ordinary stores.
     pub fn new(flight: &Flight, every: u64, cols: Columns<'a>) -> Result<Self, ShapeError> {
+        Self::with_stores(flight, every, cols)
+    }
+
+    /// Samples needed for every `every`-th sample of `flight`.
+    pub fn capacity_for(flight: &Flight, every: u64) -> u64 {
+        flight.steps() / every.max(1) + 1
+    }
+}
+
+impl<'a, S: RowStore> ColumnRecorder<'a, S> {
+    /// A recorder for `flight` keeping every `every`-th sample in `cols`, its rows written
+    /// by `S`.
+    pub fn with_stores(flight: &Flight, every: u64, cols: Columns<'a>) -> Result<Self, ShapeError> {
         let n = cols.capacity();
         for ((field, width), len) in FIELDS.iter().zip(cols.lengths()) {
             match len {
@@ -281,12 +318,8 @@ impl<'a> ColumnRecorder<'a> {
             len: 0,
             cols,
             params: flight.params,
+            stores: PhantomData,
         })
-    }
-
-    /// Samples needed for every `every`-th sample of `flight`.
-    pub fn capacity_for(flight: &Flight, every: u64) -> u64 {
-        flight.steps() / every.max(1) + 1
     }
 
     /// Number of rows written.
@@ -299,15 +332,14 @@ impl<'a> ColumnRecorder<'a> {
     }
 }
 
-/// `dst[i * N .. (i + 1) * N] = src`.
+/// `dst[i * N .. (i + 1) * N] = src`, by `S`.
 #[inline(always)]
-fn put<const N: usize>(dst: &mut [MaybeUninit<f64>], i: usize, src: &[f64; N]) {
-    // One array store (a block copy), not N element writes.
+fn put<S: RowStore, const N: usize>(dst: &mut [MaybeUninit<f64>], i: usize, src: &[f64; N]) {
     let row: &mut [MaybeUninit<f64>; N] = (&mut dst[i * N..(i + 1) * N]).try_into().unwrap();
-    *row = src.map(MaybeUninit::new);
+    S::store(row, src);
 }
 
-impl ColumnRecorder<'_> {
+impl<S: RowStore> ColumnRecorder<'_, S> {
     /// Whether sample `s` is one to keep and there is room for it.
     #[inline]
     fn keeps(&self, s: &Sample<'_>) -> bool {
@@ -321,25 +353,25 @@ impl ColumnRecorder<'_> {
         let state: &[f64; 12] = s.state.as_slice().try_into().unwrap();
         let f_hat: &[f64; 3] = d.f_hat.as_slice().try_into().unwrap();
         let eta_r_dd: &[f64; 3] = d.eta_r_dd.as_slice().try_into().unwrap();
-        c.t[i].write(s.t);
-        put(c.state, i, state);
-        put(c.reference, i, &s.reference);
-        put(c.control, i, &s.control);
-        put(c.f_hat, i, f_hat);
-        c.w_norm[i].write(d.w_norm);
-        put(c.attitude_command, i, &d.attitude_command);
-        put(c.eta_r_dd, i, eta_r_dd);
+        put::<S, 1>(c.t, i, &[s.t]);
+        put::<S, 12>(c.state, i, state);
+        put::<S, 12>(c.reference, i, &s.reference);
+        put::<S, 4>(c.control, i, &s.control);
+        put::<S, 3>(c.f_hat, i, f_hat);
+        put::<S, 1>(c.w_norm, i, &[d.w_norm]);
+        put::<S, 2>(c.attitude_command, i, &d.attitude_command);
+        put::<S, 3>(c.eta_r_dd, i, eta_r_dd);
         c.flags[i].write(d.flags);
         if let Some(noise) = c.noise.as_deref_mut() {
-            put(noise, i, &s.noise);
+            put::<S, 6>(noise, i, &s.noise);
         }
-        put(c.rotor_commands, i, commands);
-        put(c.rotor_speeds, i, speeds);
+        put::<S, 4>(c.rotor_commands, i, commands);
+        put::<S, 4>(c.rotor_speeds, i, speeds);
         self.len += 1;
     }
 }
 
-impl Recorder for ColumnRecorder<'_> {
+impl<S: RowStore> Recorder for ColumnRecorder<'_, S> {
     fn record(&mut self, s: &Sample<'_>) {
         if self.keeps(s) {
             let (commands, speeds) = rotor_row(s, &self.params);
@@ -352,12 +384,12 @@ impl Recorder for ColumnRecorder<'_> {
 /// both need the squared rotor speeds the command asks for, computed here once a sample.
 /// Records exactly what the two record apart.
 #[derive(Debug)]
-pub struct ColumnsAndMetrics<'a> {
-    pub samples: ColumnRecorder<'a>,
+pub struct ColumnsAndMetrics<'a, S = CachedStores> {
+    pub samples: ColumnRecorder<'a, S>,
     pub metrics: MetricsRecorder,
 }
 
-impl Recorder for ColumnsAndMetrics<'_> {
+impl<S: RowStore> Recorder for ColumnsAndMetrics<'_, S> {
     fn record(&mut self, s: &Sample<'_>) {
         // The ideal plant's recorded speeds are those of the `+` layout, the metrics' layout
         // without actuators; otherwise each computes what it needs.

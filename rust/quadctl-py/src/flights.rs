@@ -13,7 +13,8 @@ use quadctl_core::closed_loop::{fly, fly_pair, Outcome, Recorder, Sample, Status
 use quadctl_core::controller::{AnyController, Controller, ControllerKind};
 use quadctl_core::metrics::{ErrorSummary, FlightMetrics, MetricsConfig, MetricsRecorder};
 use quadctl_core::recording::{
-    ColumnRecorder, Columns, ColumnsAndMetrics, ReserveError, TrajectoryRecorder, FIELDS,
+    CachedStores, ColumnRecorder, Columns, ColumnsAndMetrics, ReserveError, RowStore,
+    TrajectoryRecorder, FIELDS,
 };
 use quadctl_core::{Flight, Gains};
 use rayon::prelude::*;
@@ -214,9 +215,9 @@ impl Job {
         pair.unwrap_or_else(|_| [self.run(every, cfg, abort), other.run(every, cfg, abort)])
     }
 
-    /// As [`run`](Self::run), keeping every `every`-th sample in `cols`; also returns the
-    /// number of rows written.
-    fn run_into(
+    /// As [`run`](Self::run), keeping every `every`-th sample in `cols`, written by `S`; also
+    /// returns the number of rows written.
+    fn run_into<S: RowStore + Fence>(
         &self,
         every: u64,
         cols: Columns<'_>,
@@ -226,13 +227,16 @@ impl Job {
         let invalid = |e: quadctl_core::CoreError| Failure::Invalid(e.to_string());
         guarded("simulate", || {
             let mut c = self.controller().map_err(invalid)?;
-            let samples = ColumnRecorder::new(&self.flight, every, cols).map_err(|e| {
-                Failure::Internal(format!("recorded arrays of the wrong shape: {e:?}"))
-            })?;
+            let samples =
+                ColumnRecorder::<S>::with_stores(&self.flight, every, cols).map_err(|e| {
+                    Failure::Internal(format!("recorded arrays of the wrong shape: {e:?}"))
+                })?;
             let metrics = MetricsRecorder::new(&self.flight, cfg);
             let both = ColumnsAndMetrics { samples, metrics };
             let mut rec = (both, StopOnAbort(abort));
-            let outcome = fly(&self.flight, &mut c, &mut rec).map_err(invalid)?;
+            let outcome = fly(&self.flight, &mut c, &mut rec);
+            S::fence();
+            let outcome = outcome.map_err(invalid)?;
             let output = FlightOutput {
                 outcome,
                 metrics: rec.0.metrics.finish(),
@@ -271,6 +275,9 @@ struct RecordingMemory {
     /// Whether the noise column is here: a flight without noise records none (its noise
     /// array is numpy's zeros, pages mapped zero that cost nothing until read).
     noise: bool,
+    /// Whether the memory is the [`Spare`] of an earlier recording (its pages mapped and
+    /// written before), which the flight then writes with [`StreamingStores`].
+    reused: bool,
 }
 
 // SAFETY: the memory is owned by this object alone; it is written only through the
@@ -360,6 +367,52 @@ impl Spare {
     }
 }
 
+/// A fence after a flight's last store, for stores that need one before other threads (and
+/// numpy) read what they wrote.
+trait Fence {
+    fn fence() {}
+}
+
+impl Fence for CachedStores {}
+
+/// Non-temporal stores (`movnti`, SSE2, so every x86-64): each value goes to memory through
+/// the write-combining buffers, without the cache first reading the line it is about to
+/// overwrite. For memory written before (the [`Spare`]) that halves the traffic of a
+/// recording, which the memory bandwidth bounds: a paper-4.1 flight's 16 MB cost about half as
+/// much on this project's machine (docs/performance.md, round 4). Into fresh memory they are
+/// slower (the page fault has just put the zeroed line in the cache), so fresh memory takes
+/// [`CachedStores`]. The values are the same; elsewhere than on x86-64, ordinary stores.
+#[derive(Debug, Clone, Copy)]
+struct StreamingStores;
+
+impl RowStore for StreamingStores {
+    #[inline(always)]
+    fn store<const N: usize>(dst: &mut [std::mem::MaybeUninit<f64>; N], src: &[f64; N]) {
+        #[cfg(target_arch = "x86_64")]
+        for (d, v) in dst.iter_mut().zip(src) {
+            // SAFETY: `d` is a valid, aligned, exclusively borrowed f64 slot; SSE2 is part
+            // of the x86-64 baseline.
+            unsafe {
+                std::arch::x86_64::_mm_stream_si64(d.as_mut_ptr().cast(), v.to_bits() as i64)
+            };
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        CachedStores::store(dst, src);
+    }
+}
+
+impl Fence for StreamingStores {
+    /// `sfence`: the non-temporal stores are ordered before whatever follows (the arrays
+    /// handed to Python, possibly read on another thread).
+    fn fence() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `sfence` has no preconditions (SSE, in the x86-64 baseline).
+        unsafe {
+            std::arch::x86_64::_mm_sfence()
+        };
+    }
+}
+
 /// Bytes per value of a recorded field.
 fn value_bytes(field: &str) -> usize {
     if field == "flags" {
@@ -392,13 +445,13 @@ impl RecordingMemory {
         }
         let layout = std::alloc::Layout::from_size_align(total.max(FIELD_ALIGN), FIELD_ALIGN)
             .map_err(|_| refused(sample_bytes))?;
-        let Block { ptr, layout } = match Spare::take(layout) {
-            Some(block) => block,
+        let (Block { ptr, layout }, reused) = match Spare::take(layout) {
+            Some(block) => (block, true),
             None => {
                 // SAFETY: `layout` has a non-zero size.
                 let ptr = unsafe { std::alloc::alloc(layout) };
                 let ptr = std::ptr::NonNull::new(ptr).ok_or_else(|| refused(sample_bytes))?;
-                Block { ptr, layout }
+                (Block { ptr, layout }, false)
             }
         };
         Ok(Self {
@@ -407,6 +460,7 @@ impl RecordingMemory {
             capacity,
             offsets,
             noise,
+            reused,
         })
     }
 
@@ -775,10 +829,15 @@ pub fn simulate<'py>(
     let memory = RecordingMemory::allocate(capacity, job.flight.disturbances.noise.is_some())?;
     // SAFETY: no array views the memory before `arrays`, after the flight.
     let cols = unsafe { memory.columns() };
+    let reused = memory.reused;
+    let run = || match reused {
+        true => job.run_into::<StreamingStores>(k, cols, cfg, &abort),
+        false => job.run_into::<CachedStores>(k, cols, cfg, &abort),
+    };
     let output = if short {
-        py.detach(|| job.run_into(k, cols, cfg, &abort))
+        py.detach(run)
     } else {
-        run_interruptible(py, &abort, || job.run_into(k, cols, cfg, &abort))?
+        run_interruptible(py, &abort, run)?
     };
     match output {
         Ok((out, rows)) => {
