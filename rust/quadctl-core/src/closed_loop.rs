@@ -701,7 +701,14 @@ impl<'a, C: Controller, R: Recorder> InFlight<'a, C, R> {
     #[inline(always)]
     fn advance(&mut self, next: PlantState) -> ControlFlow<Outcome> {
         self.previous = self.x.body;
-        self.x = next;
+        // Field by field: each is a few register moves, where the whole 152-byte struct
+        // went through `memcpy` on the path to the next period's first read of the state.
+        let PlantState {
+            body,
+            rotor_speeds,
+            gust,
+        } = next;
+        (self.x.body, self.x.rotor_speeds, self.x.gust) = (body, rotor_speeds, gust);
         if let Some(v) = check_envelope(&self.x.body) {
             return ControlFlow::Break(diverged(self.k + 1, self.h, self.k as f64 * self.h, v));
         }
