@@ -51,13 +51,15 @@ static FLOAT64_ARRAY: PyOnceLock<(usize, usize)> = PyOnceLock::new();
 /// whose dtype is numpy's own native float64, read with its stride; `None` for anything else.
 /// The per-update fast path of [`fixed`]: two pointer comparisons and `N` loads, where the
 /// general cast asks numpy for the dtype and compares descriptors through its API.
+#[inline(always)]
 fn float64_vector<const N: usize>(obj: &Bound<'_, PyAny>) -> Option<[f64; N]> {
     let (array_type, float64) = float64_array_type(obj.py());
     let ptr = obj.as_ptr();
     // SAFETY: `ptr` is a live object (borrowed with the GIL held). Its fields are read as a
     // `PyArrayObject` only once its type is exactly numpy's array type; the N loads stay
-    // inside its one dimension of N elements (with its stride, unaligned-safe), and the
-    // values are copied out before any Python code can run.
+    // inside its one dimension of N elements (with its stride, unaligned-safe; a stride of 8
+    // makes them one block of N f64), and the values are copied out before any Python code
+    // can run.
     unsafe {
         if pyo3::ffi::Py_TYPE(ptr) as usize != array_type {
             return None;
@@ -67,12 +69,27 @@ fn float64_vector<const N: usize>(obj: &Bound<'_, PyAny>) -> Option<[f64; N]> {
             return None;
         }
         let stride = *a.strides;
-        let mut out = [0.0; N];
-        for (i, v) in out.iter_mut().enumerate() {
-            *v = (a.data.offset(i as isize * stride) as *const f64).read_unaligned();
+        if stride == 8 {
+            // Contiguous: one block copy, in 16-byte moves (what the state's later readers
+            // load), rather than eight-byte stores a 16-byte load cannot be forwarded from.
+            return Some((a.data as *const [f64; N]).read_unaligned());
         }
-        Some(out)
+        Some(read_strided(a.data, stride))
     }
+}
+
+/// `N` f64 from `data` every `stride` bytes. Out of line, so that the compiler does not fold
+/// the contiguous block copy of [`float64_vector`] into this loop.
+///
+/// SAFETY: the caller guarantees `N` f64 at `data + i stride`, `i < N`.
+#[inline(never)]
+unsafe fn read_strided<const N: usize>(data: *const std::ffi::c_char, stride: isize) -> [f64; N] {
+    let mut out = [0.0; N];
+    for (i, v) in out.iter_mut().enumerate() {
+        // SAFETY: as the function's.
+        *v = unsafe { (data.offset(i as isize * stride) as *const f64).read_unaligned() };
+    }
+    out
 }
 
 /// Where `Controller.update(out=...)` writes its output: checked before the update runs, so
@@ -243,10 +260,22 @@ pub fn float64_array<'py, const N: usize>(
 /// ([`float64_vector`]); another 1-D float64 array (a subclass, an equivalent dtype) element
 /// by element: no numpy borrow bookkeeping, no heap copy, any strides. Anything else (a list, a
 /// tuple, another dtype) goes through Python's sequence protocol.
+///
+/// Inlined, with the rest out of line: the values of the common case stay in registers. A
+/// call returned them through memory written eight bytes at a time and read sixteen at a
+/// time, which the processor cannot forward from store to load (a stall of its own, twice
+/// in every `Controller.update`).
+#[inline(always)]
 pub fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; N]> {
-    if let Some(values) = float64_vector::<N>(obj) {
-        return Ok(values);
+    match float64_vector::<N>(obj) {
+        Some(values) => Ok(values),
+        None => fixed_general(obj, field),
     }
+}
+
+/// [`fixed`] of anything but a 1-D native float64 numpy array.
+#[inline(never)]
+fn fixed_general<const N: usize>(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; N]> {
     if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
         let n = arr.len();
         let mut out = [0.0; N];
