@@ -37,6 +37,7 @@ import timeit
 from collections.abc import Callable
 
 import numpy as np
+from update_loop import mid_flight_sample  # benches/, beside this script
 
 import quadctl
 
@@ -126,11 +127,7 @@ def bench_update(quick: bool) -> None:
     print("2. One controller update called from Python (numpy float64 inputs)")
     s = quadctl.scenario("paper-4.1")
     # A mid-flight sample: the state and the setpoint 12 s into Example 4.1.
-    flight = quadctl.simulate(s)
-    k = int(12.0 * s.rate_hz)
-    t = float(flight.t[k])
-    state = np.ascontiguousarray(flight.state[k], dtype=np.float64)
-    setpoint = quadctl.setpoint(s, t)
+    t, state, setpoint = mid_flight_sample(s)
     number, repeats = (20_000, 5) if quick else (100_000, 15)
     env: dict[str, object] = {"t": t, "state": state, "setpoint": setpoint}
     for name in ("rbfnn-intsmc", "bs-nlhinf"):

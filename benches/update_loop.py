@@ -23,14 +23,19 @@ import numpy as np
 import quadctl
 
 
-def main() -> None:
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 1
-    s = quadctl.scenario("paper-4.1")
+def mid_flight_sample(s: quadctl.Scenario) -> tuple[float, np.ndarray, np.ndarray]:
+    """``t``, the state and the setpoint 12 s into a flight of ``s`` (the inputs of section 2
+    of ``benches/python_bench.py``)."""
     flight = quadctl.simulate(s)
     k = int(12.0 * s.rate_hz)
     t = float(flight.t[k])
-    state = np.ascontiguousarray(flight.state[k], dtype=np.float64)
-    setpoint = quadctl.setpoint(s, t)
+    return t, np.ascontiguousarray(flight.state[k], dtype=np.float64), quadctl.setpoint(s, t)
+
+
+def main() -> None:
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 1
+    s = quadctl.scenario("paper-4.1")
+    t, state, setpoint = mid_flight_sample(s)
     c = quadctl.Controller("rbfnn-intsmc", rate_hz=s.rate_hz)
     u = np.zeros(4)
     c.reset()
