@@ -192,8 +192,7 @@ def test_recordings_approved_from_one_reading_add_up_to_at_most_it(monkeypatch):
 def test_the_kept_recording_memory_counts_as_available():
     """The core keeps the memory of the last dropped recording for the next one: under an
     address-space limit that leaves room for one 100 MB recording, the same flight runs again
-    after the first is dropped, a second ago or not. (The block kept is 88.6 MB: the flight
-    has no disturbance noise, so its noise column takes no memory of the block.)"""
+    after the first is dropped, a second ago or not."""
     out = _run(
         """
         import resource, sys, time, quadctl
@@ -210,7 +209,7 @@ def test_the_kept_recording_memory_counts_as_available():
     )
     assert out.returncode == 0, out.stderr
     kept, status = out.stdout.split()
-    assert int(kept) >= 88_000_000 and status == "completed", out.stdout
+    assert int(kept) >= 100_000_000 and status == "completed", out.stdout
 
 
 def test_a_dropped_recording_is_the_next_ones_memory():

@@ -168,9 +168,8 @@ def test_reused_and_fresh_recording_memory_hold_the_same_bits():
 
 
 def test_the_noise_column_is_recorded_with_noise_and_zeros_without():
-    """A flight without disturbance noise does not write its all-zero noise column (its array
-    is numpy's zeros); with noise the column is written, and both equal the batch's bit for
-    bit."""
+    """The noise column holds the flight's disturbance noise (zeros without noise), the
+    batch's bit for bit, in an ordinary writeable array."""
     quiet = quadctl.scenario("paper-4.1")
     noisy = quiet.replace(noise=quadctl.Noise(sd=(1.0, 0.5, 0.0, 0.1, 0.1, 0.02), seed=7))
     for s, any_noise in [(quiet, False), (noisy, True)]:

@@ -259,11 +259,10 @@ const FIELD_ALIGN: usize = 64;
 ///
 /// One allocation rather than twelve (twelve separate arrays of 0.04 to 3.8 MB were each
 /// mapped and unmapped anew), and once its arrays are gone it waits as the [`Spare`] for the
-/// next recording: flight after flight, the same pages (no fresh-page faults). A flight
-/// without disturbance noise leaves its all-zero noise column out: numpy's zeros stand for it.
-/// It is not advised onto transparent huge pages: measured on this project's machine (THP
-/// `madvise`, defrag `madvise`), a recording that stays alive while the next flight records
-/// took 90 ms instead of 33 ms with huge pages.
+/// next recording: flight after flight, the same pages (no fresh-page faults). It is not
+/// advised onto transparent huge pages: measured on this project's machine (THP `madvise`,
+/// defrag `madvise`), a recording that stays alive while the next flight records took 90 ms
+/// instead of 33 ms with huge pages.
 #[pyclass(frozen, module = "quadctl._core")]
 struct RecordingMemory {
     ptr: std::ptr::NonNull<u8>,
@@ -272,9 +271,6 @@ struct RecordingMemory {
     capacity: usize,
     /// Byte offset of each field, in the order of `FIELDS`.
     offsets: [usize; 12],
-    /// Whether the noise column is here: a flight without noise records none (its noise
-    /// array is numpy's zeros, pages mapped zero that cost nothing until read).
-    noise: bool,
     /// Whether the memory is the [`Spare`] of an earlier recording (its pages mapped and
     /// written before), which the flight then writes with [`StreamingStores`].
     reused: bool,
@@ -424,9 +420,9 @@ fn value_bytes(field: &str) -> usize {
 
 impl RecordingMemory {
     /// Memory for `capacity` samples, left uninitialised (zeroing it would touch every page
-    /// once more; only rows the flight wrote are ever shown), with room for the noise column
-    /// if `noise`; an allocation the allocator refuses is a `ParameterError` naming the size.
-    fn allocate(capacity: usize, noise: bool) -> PyResult<Self> {
+    /// once more; only rows the flight wrote are ever shown); an allocation the allocator
+    /// refuses is a `ParameterError` naming the size.
+    fn allocate(capacity: usize) -> PyResult<Self> {
         // The message of the core's own recorder, for the bytes the samples take.
         let refused =
             |bytes: u64| parameter_error(memory_message(&ReserveError { bytes }.to_string()));
@@ -436,7 +432,6 @@ impl RecordingMemory {
         let mut total: usize = 0;
         for (i, &(field, width)) in FIELDS.iter().enumerate() {
             offsets[i] = total;
-            let width = if field == "noise" && !noise { 0 } else { width };
             let bytes = capacity
                 .checked_mul(width * value_bytes(field))
                 .and_then(|b| b.checked_next_multiple_of(FIELD_ALIGN))
@@ -459,7 +454,6 @@ impl RecordingMemory {
             layout,
             capacity,
             offsets,
-            noise,
             reused,
         })
     }
@@ -492,7 +486,7 @@ impl RecordingMemory {
             flags: unsafe {
                 std::slice::from_raw_parts_mut(self.ptr.as_ptr().add(self.offsets[8]).cast(), n)
             },
-            noise: self.noise.then(|| f64s(9)),
+            noise: f64s(9),
             rotor_commands: f64s(10),
             rotor_speeds: f64s(11),
         }
@@ -510,9 +504,7 @@ impl RecordingMemory {
             // reallocates it.
             let array = unsafe {
                 let p = m.ptr.as_ptr().add(m.offsets[i]);
-                if field == "noise" && !m.noise {
-                    PyArray2::<f64>::zeros(this.py(), [rows, width], false).into_any()
-                } else if field == "flags" {
+                if field == "flags" {
                     let v = ArrayView1::from_shape_ptr(rows, p.cast_const());
                     PyArray1::borrow_from_array(&v, this.clone().into_any()).into_any()
                 } else if width == 1 {
@@ -826,7 +818,7 @@ pub fn simulate<'py>(
     let too_big = ReserveError { bytes: u64::MAX }.to_string();
     let capacity =
         usize::try_from(capacity).map_err(|_| parameter_error(memory_message(&too_big)))?;
-    let memory = RecordingMemory::allocate(capacity, job.flight.disturbances.noise.is_some())?;
+    let memory = RecordingMemory::allocate(capacity)?;
     // SAFETY: no array views the memory before `arrays`, after the flight.
     let cols = unsafe { memory.columns() };
     let reused = memory.reused;
