@@ -206,7 +206,13 @@ pub struct Columns<'a> {
     pub attitude_command: &'a mut [MaybeUninit<f64>],
     pub eta_r_dd: &'a mut [MaybeUninit<f64>],
     pub flags: &'a mut [MaybeUninit<u8>],
-    pub noise: &'a mut [MaybeUninit<f64>],
+    /// `None` for a flight without disturbance noise ([`Disturbances::noise`] is `None`),
+    /// whose noise column is all zeros: the recorder then leaves it alone, and the caller
+    /// fills it with zeros itself (one `memset`, rather than one more stream of stores
+    /// interleaved with the flight's own work).
+    ///
+    /// [`Disturbances::noise`]: crate::disturbance::Disturbances::noise
+    pub noise: Option<&'a mut [MaybeUninit<f64>]>,
     pub rotor_commands: &'a mut [MaybeUninit<f64>],
     pub rotor_speeds: &'a mut [MaybeUninit<f64>],
 }
@@ -217,27 +223,29 @@ impl Columns<'_> {
         self.t.len()
     }
 
-    /// The lengths of the arrays, in the order of [`FIELDS`].
-    fn lengths(&self) -> [usize; 12] {
+    /// The lengths of the arrays, in the order of [`FIELDS`] (`None` for a noise column left
+    /// out).
+    fn lengths(&self) -> [Option<usize>; 12] {
         [
-            self.t.len(),
-            self.state.len(),
-            self.reference.len(),
-            self.control.len(),
-            self.f_hat.len(),
-            self.w_norm.len(),
-            self.attitude_command.len(),
-            self.eta_r_dd.len(),
-            self.flags.len(),
-            self.noise.len(),
-            self.rotor_commands.len(),
-            self.rotor_speeds.len(),
+            Some(self.t.len()),
+            Some(self.state.len()),
+            Some(self.reference.len()),
+            Some(self.control.len()),
+            Some(self.f_hat.len()),
+            Some(self.w_norm.len()),
+            Some(self.attitude_command.len()),
+            Some(self.eta_r_dd.len()),
+            Some(self.flags.len()),
+            self.noise.as_ref().map(|n| n.len()),
+            Some(self.rotor_commands.len()),
+            Some(self.rotor_speeds.len()),
         ]
     }
 }
 
 /// The arrays given to [`ColumnRecorder::new`] do not have the widths of [`FIELDS`] for one
-/// common number of samples: `field` has `len` values.
+/// common number of samples: `field` has `len` values (a noise column left out of a flight
+/// with noise has 0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ShapeError {
     pub field: &'static str,
@@ -297,8 +305,12 @@ impl<'a, S: RowStore> ColumnRecorder<'a, S> {
     pub fn with_stores(flight: &Flight, every: u64, cols: Columns<'a>) -> Result<Self, ShapeError> {
         let n = cols.capacity();
         for ((field, width), len) in FIELDS.iter().zip(cols.lengths()) {
-            if len != width * n {
-                return Err(ShapeError { field, len });
+            match len {
+                Some(len) if len != width * n => return Err(ShapeError { field, len }),
+                None if flight.disturbances.noise.is_some() => {
+                    return Err(ShapeError { field, len: 0 })
+                }
+                _ => {}
             }
         }
         Ok(Self {
@@ -350,7 +362,12 @@ impl<S: RowStore> ColumnRecorder<'_, S> {
         put::<S, 2>(c.attitude_command, i, &d.attitude_command);
         put::<S, 3>(c.eta_r_dd, i, eta_r_dd);
         c.flags[i].write(d.flags);
-        put::<S, 6>(c.noise, i, &s.noise);
+        // Through the cache whatever `S` is: a store that streams each field to memory
+        // through a write-combining buffer of its own has ten fields here, about as many
+        // buffers as a processor has (streaming eleven was measured slower than ten).
+        if let Some(noise) = c.noise.as_deref_mut() {
+            put::<CachedStores, 6>(noise, i, &s.noise);
+        }
         put::<S, 4>(c.rotor_commands, i, commands);
         put::<S, 4>(c.rotor_speeds, i, speeds);
         self.len += 1;
@@ -436,7 +453,7 @@ mod tests {
             attitude_command,
             eta_r_dd,
             flags,
-            noise,
+            noise: Some(noise),
             rotor_commands,
             rotor_speeds,
         }
@@ -471,6 +488,37 @@ mod tests {
                 kept.min(room as u64),
                 "every {every}, room {room}"
             );
+        }
+    }
+
+    #[test]
+    fn the_noise_column_may_be_left_out_only_without_noise() {
+        use crate::disturbance::NoiseConfig;
+        let quiet = flight_of(10);
+        let mut noisy = flight_of(10);
+        noisy.disturbances.noise = Some(NoiseConfig {
+            sd: [0.1; 6],
+            seed: 3,
+        });
+        for (flight, accepted) in [(quiet, true), (noisy, false)] {
+            let (mut f, mut flags) = buffers(11);
+            let cols = Columns {
+                noise: None,
+                ..columns(&mut f, &mut flags)
+            };
+            match ColumnRecorder::new(&flight, 1, cols) {
+                Ok(_) => assert!(accepted),
+                Err(e) => {
+                    assert!(!accepted);
+                    assert_eq!(
+                        e,
+                        ShapeError {
+                            field: "noise",
+                            len: 0
+                        }
+                    );
+                }
+            }
         }
     }
 

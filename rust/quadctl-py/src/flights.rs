@@ -375,9 +375,11 @@ impl Fence for CachedStores {}
 /// the write-combining buffers, without the cache first reading the line it is about to
 /// overwrite. For memory written before (the [`Spare`]) that halves the traffic of a
 /// recording, which the memory bandwidth bounds: a paper-4.1 flight's 16 MB cost about half as
-/// much on this project's machine (docs/performance.md, round 4). Into fresh memory they are
-/// slower (the page fault has just put the zeroed line in the cache), so fresh memory takes
-/// [`CachedStores`]. The values are the same; elsewhere than on x86-64, ordinary stores.
+/// much on this project's machine (docs/performance.md, round 4). Each streamed field keeps a
+/// buffer open, so `ColumnRecorder` streams ten fields and writes the noise column through
+/// the cache. Into fresh memory they are slower (the page fault has just put the zeroed line
+/// in the cache), so fresh memory takes [`CachedStores`]. The values are the same; elsewhere
+/// than on x86-64, ordinary stores.
 #[derive(Debug, Clone, Copy)]
 struct StreamingStores;
 
@@ -458,11 +460,12 @@ impl RecordingMemory {
         })
     }
 
-    /// The fields as the slices a `ColumnRecorder` writes into.
+    /// The fields as the slices a `ColumnRecorder` writes into; without `noise` the noise
+    /// column is filled with zeros here (one `memset`) and left out of them.
     ///
     /// SAFETY: call it once, before any numpy array views the memory, and let the slices go
     /// before [`arrays`](Self::arrays) is called.
-    unsafe fn columns(&self) -> Columns<'_> {
+    unsafe fn columns(&self, noise: bool) -> Columns<'_> {
         let n = self.capacity;
         let f64s = |i: usize| {
             // SAFETY: field `i` starts 64-byte aligned inside the allocation and has room
@@ -486,7 +489,14 @@ impl RecordingMemory {
             flags: unsafe {
                 std::slice::from_raw_parts_mut(self.ptr.as_ptr().add(self.offsets[8]).cast(), n)
             },
-            noise: f64s(9),
+            noise: match noise {
+                true => Some(f64s(9)),
+                false => {
+                    let column = f64s(9);
+                    column.fill(std::mem::MaybeUninit::new(0.0));
+                    None
+                }
+            },
             rotor_commands: f64s(10),
             rotor_speeds: f64s(11),
         }
@@ -820,7 +830,7 @@ pub fn simulate<'py>(
         usize::try_from(capacity).map_err(|_| parameter_error(memory_message(&too_big)))?;
     let memory = RecordingMemory::allocate(capacity)?;
     // SAFETY: no array views the memory before `arrays`, after the flight.
-    let cols = unsafe { memory.columns() };
+    let cols = unsafe { memory.columns(job.flight.disturbances.noise.is_some()) };
     let reused = memory.reused;
     let run = || match reused {
         true => job.run_into::<StreamingStores>(k, cols, cfg, &abort),
