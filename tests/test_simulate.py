@@ -184,6 +184,22 @@ def test_the_noise_column_is_recorded_with_noise_and_zeros_without():
         assert one.state.tobytes() == other.state.tobytes()
 
 
+def test_a_noise_free_flight_in_memory_a_noisy_one_left_shows_zero_noise():
+    """The noise column of a noise-free flight is zeroed before the flight, also in the
+    memory of a dropped recording whose column held noise."""
+    quiet = quadctl.scenario("paper-4.1")
+    noisy = quiet.replace(noise=quadctl.Noise(sd=(1.0, 0.5, 0.0, 0.1, 0.1, 0.02), seed=7))
+    r = quadctl.simulate(noisy)
+    assert r.diagnostics["noise"].any()
+    del r
+    assert quadctl._core.spare_recording_bytes() > 0
+    r = quadctl.simulate(quiet)
+    assert quadctl._core.spare_recording_bytes() == 0  # it took the noisy flight's memory
+    assert not r.diagnostics["noise"].any()
+    (b,) = quadctl.batch.simulate([quiet], workers=1, record="full").results
+    assert r.state.tobytes() == b.state.tobytes()
+
+
 def test_a_diverged_flight_keeps_the_rows_it_flew():
     """A flight that stops early shows only the samples it recorded, in arrays of that length."""
     s = quadctl.scenario("paper-4.1").replace(gains={"adapt": 1e5})
