@@ -135,18 +135,25 @@ def test_batches_and_sweeps_are_checked_before_they_fly(monkeypatch):
     assert len(batch.simulate([s] * 2, record="metrics")) == 2
 
 
+def _count_readings(monkeypatch, available: int) -> list[int]:
+    """Make the memory check read `available` bytes, from no cached reading, and return the
+    list that grows by one at each reading."""
+    reads: list[int] = []
+
+    def reader():
+        reads.append(1)
+        return available, "MemAvailable"
+
+    monkeypatch.setattr(memory, "available_memory", reader)
+    monkeypatch.setattr(memory, "_recent", None)
+    return reads
+
+
 def test_a_reading_serves_small_recordings_for_a_second(monkeypatch):
     """Reading the limits costs about ten files: a loop of small recorded flights reads them
     once a second; a recording of more than an eighth of the last reading, or a changed reader,
     reads them again."""
-    reads = []
-
-    def reader():
-        reads.append(1)
-        return 80_000_000, "MemAvailable"
-
-    monkeypatch.setattr(memory, "available_memory", reader)
-    monkeypatch.setattr(memory, "_recent", None)
+    reads = _count_readings(monkeypatch, 80_000_000)
     s = quadctl.scenario("paper-4.1").replace(duration=1.0, disturbances=quadctl.Disturbances())
     for _ in range(20):
         quadctl.simulate(s)  # 0.42 MB each
@@ -165,14 +172,7 @@ def test_a_reading_serves_small_recordings_for_a_second(monkeypatch):
 def test_recordings_approved_from_one_reading_add_up_to_at_most_it(monkeypatch):
     """Each recording approved from a cached reading is deducted from it, and a changed
     address-space limit reads again."""
-    reads = []
-
-    def reader():
-        reads.append(1)
-        return 40_000_000, "MemAvailable"
-
-    monkeypatch.setattr(memory, "available_memory", reader)
-    monkeypatch.setattr(memory, "_recent", None)
+    reads = _count_readings(monkeypatch, 40_000_000)
     approved = 0
     for _ in range(12):
         memory.check_recording(lambda k: 4_000_000, 1, "a test recording")

@@ -286,6 +286,17 @@ struct Window {
     last_sample_outside: bool,
 }
 
+/// A window's recovery time from its bookkeeping: 0 when no sample of it left the band,
+/// infinite when its last sample is still outside, else the time from the onset to the sample
+/// after the last one outside (sample `k` is at `k h`).
+fn recovery_time(last_outside: Option<u64>, last_sample_outside: bool, h: f64, onset: f64) -> f64 {
+    match last_outside {
+        None => 0.0,
+        Some(_) if last_sample_outside => f64::INFINITY,
+        Some(k) => (k + 1) as f64 * h - onset,
+    }
+}
+
 /// A [`Recorder`] that accumulates [`FlightMetrics`] sample by sample.
 #[derive(Debug, Clone)]
 pub struct MetricsRecorder {
@@ -426,11 +437,7 @@ impl MetricsRecorder {
             if w.samples == 0 {
                 continue;
             }
-            recovery[c] = match w.last_outside {
-                None => 0.0,
-                Some(_) if w.last_sample_outside => f64::INFINITY,
-                Some(k) => (k + 1) as f64 * self.h - w.onset,
-            };
+            recovery[c] = recovery_time(w.last_outside, w.last_sample_outside, self.h, w.onset);
         }
         Totals {
             h: self.h,
@@ -646,7 +653,7 @@ mod tests {
         use crate::dynamics::{attitude, EulerTrig};
         use crate::math::sqrt;
         use crate::metrics::{
-            ErrorStats, FlightMetrics, MetricsConfig, Totals, AT_LIMIT_TOLERANCE,
+            recovery_time, ErrorStats, FlightMetrics, MetricsConfig, Totals, AT_LIMIT_TOLERANCE,
         };
         use crate::mixer::Layout;
         use crate::params::QuadParams;
@@ -779,11 +786,8 @@ mod tests {
                     if !w.active || w.samples == 0 {
                         continue;
                     }
-                    recovery[c] = match w.last_outside {
-                        None => 0.0,
-                        Some(_) if w.last_sample_outside => f64::INFINITY,
-                        Some(k) => (k + 1) as f64 * self.h - w.onset,
-                    };
+                    recovery[c] =
+                        recovery_time(w.last_outside, w.last_sample_outside, self.h, w.onset);
                 }
                 Totals {
                     h: self.h,
