@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import pytest
 
@@ -133,6 +135,83 @@ def test_out_receives_the_output_in_place():
     with pytest.raises(quadctl.ParameterError, match="state\\[0\\]"):
         c.update(rows[1][0], bad_state, rows[1][2], out=out)
     np.testing.assert_array_equal(out, np.full(4, 7.0))
+
+
+def _reshaped(u):
+    u.shape = (2, 2)
+
+
+def _read_only(u):
+    u.flags.writeable = False
+
+
+def _int64(u):
+    u.dtype = np.int64
+
+
+# Ways of keeping a result (each keeps it referenced, or weakly referenced), and of reading
+# its last three values back ...
+HOLDERS = {
+    "a variable": (lambda u: u, lambda h: h[1:]),
+    "a list": (lambda u: [u], lambda h: h[0][1:]),
+    "a view": (lambda u: u[1:], lambda h: h),
+    "a memoryview": (memoryview, lambda h: np.asarray(h)[1:]),
+    "a weak reference": (weakref.ref, lambda h: h()[1:]),
+    "a numpy object array": (lambda u: np.array([u, None], dtype=object), lambda h: h[0][1:]),
+}
+# ... and of changing one before dropping it.
+CHANGES = {"reshaped": _reshaped, "made read-only": _read_only, "viewed as int64": _int64}
+
+
+@pytest.mark.parametrize("hold, read", HOLDERS.values(), ids=HOLDERS.keys())
+def test_a_result_still_held_is_never_written_again(hold, read):
+    """``update`` writes a new result into an array it returned before only when nothing else
+    references it: a result kept in any way keeps its values through later updates."""
+    flight = quadctl.simulate(SHORT)
+    rows = list(zip(flight.t[:100], flight.state[:100], flight.setpoints[:100], strict=True))
+    c = quadctl.Controller("rbfnn-intsmc", params=SHORT.params, gains=SHORT.gains, rate_hz=SHORT.rate_hz)
+    kept = []
+    for t, s, sp in rows:
+        u = c.update(t, s, sp)
+        kept.append(hold(u))
+        del u
+    for k, held in enumerate(kept):
+        # A weakly referenced result lives on as one of the two the controller keeps.
+        if not (isinstance(held, weakref.ref) and held() is None):
+            np.testing.assert_array_equal(read(held), flight.control[k][1:])
+
+
+@pytest.mark.parametrize("change", CHANGES.values(), ids=CHANGES.keys())
+def test_a_result_changed_and_dropped_is_not_handed_out_again(change):
+    """An array changed by its caller before being dropped is never written again: every
+    result is a float64 array of 4, writeable and contiguous, with the bits ``out=`` gets."""
+    flight = quadctl.simulate(SHORT)
+    rows = list(zip(flight.t[:60], flight.state[:60], flight.setpoints[:60], strict=True))
+    c = quadctl.Controller("rbfnn-intsmc", params=SHORT.params, gains=SHORT.gains, rate_hz=SHORT.rate_hz)
+    for k, (t, s, sp) in enumerate(rows):
+        u = c.update(t, s, sp)
+        assert u.dtype == np.float64 and u.shape == (4,) and u.strides == (8,)
+        assert u.flags.writeable and u.flags.c_contiguous and u.flags.owndata
+        np.testing.assert_array_equal(u, flight.control[k])
+        if k % 3 == 0:
+            change(u)
+        del u
+
+
+def test_a_dropped_result_is_handed_out_again():
+    """The recycling is there: a result dropped before the next update is the array that
+    update returns (no new array per call), and ``u = c.update(...)`` alternates between two."""
+    c = quadctl.Controller("rbfnn-intsmc")
+    s = np.array(SHORT.initial_state)
+    r = quadctl.sample_reference(SHORT.trajectory, 0.0)
+    first = id(c.update(0.0, s, r))
+    assert id(c.update(1e-3, s, r)) == first
+    u = c.update(2e-3, s, r)
+    ids = set()
+    for k in range(3, 20):
+        u = c.update(k * 1e-3, s, r)
+        ids.add(id(u))
+    assert len(ids) == 2
 
 
 def test_sample_reference_matches_the_reference_implementation():

@@ -35,7 +35,10 @@ class Controller:
     skipping a bad sample is safe. ``update(t, state, setpoint, out=u)`` writes the output into
     ``u`` (a writeable float64 array of 4) and returns it instead of a new array: a loop that
     allocates nothing per period (a refused update leaves ``u`` as it was; a wrong ``u`` is
-    refused before the update runs). ``reference=`` is the deprecated old name of ``setpoint=``.
+    refused before the update runs). Without ``out=`` each result is an array of its own,
+    never written again while anything references it; an array the caller has dropped is
+    handed out again for a later result instead of a new one being made (the controller keeps
+    the last two). ``reference=`` is the deprecated old name of ``setpoint=``.
     ``reset()`` returns it to its initial state; ``diagnostics()`` reports the last accepted
     update.
 

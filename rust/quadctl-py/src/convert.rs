@@ -206,7 +206,7 @@ fn describe_array(obj: &Bound<'_, PyAny>) -> String {
 
 /// The addresses of [`FLOAT64_ARRAY`], looked up on first use.
 #[inline]
-fn float64_array_type(py: Python<'_>) -> (usize, usize) {
+pub fn float64_array_type(py: Python<'_>) -> (usize, usize) {
     *FLOAT64_ARRAY.get_or_init(py, || {
         // SAFETY: numpy's type object and a new reference to its float64 descriptor; the
         // reference is deliberately never released.

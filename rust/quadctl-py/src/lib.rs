@@ -10,6 +10,7 @@ mod errors;
 mod flights;
 mod interrupt;
 mod python_controller;
+mod recycled;
 mod rules;
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
@@ -238,6 +239,8 @@ struct PyController {
     inner: AnyController,
     kind: ControllerKind,
     rate_hz: f64,
+    /// The arrays `update` returned, written again once their caller has dropped them.
+    outputs: recycled::RecycledArrays<4>,
 }
 
 #[pymethods]
@@ -266,6 +269,7 @@ impl PyController {
             inner,
             kind,
             rate_hz,
+            outputs: Default::default(),
         })
     }
 
@@ -275,7 +279,8 @@ impl PyController {
     /// raises `ParameterError` and leaves the controller unchanged. `reference=` is the old
     /// name of `setpoint=` (deprecated). With `out=` (a writeable float64 array of 4) the
     /// output is written into `out`, which is returned, instead of into a new array; a refused
-    /// update leaves `out` as it was.
+    /// update leaves `out` as it was. Without `out=`, a result array the caller has dropped is
+    /// written again instead of a new one being made (`recycled.rs`).
     #[pyo3(signature = (t, state, setpoint=None, *, reference=None, out=None))]
     fn update<'py>(
         &mut self,
@@ -323,7 +328,7 @@ impl PyController {
                 target.write(&u)?;
                 Ok(out.clone())
             }
-            None => Ok(convert::float64_array(py, &u)?.into_any()),
+            None => self.outputs.array(py, &u),
         }
     }
 

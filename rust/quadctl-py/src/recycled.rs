@@ -1,0 +1,92 @@
+//! The output arrays of `Controller.update`, handed out again once their caller has let go of
+//! them.
+//!
+//! A new numpy array of four doubles costs about 700 instructions to make and free (numpy's
+//! object and data allocations, its memory-handler lookup, the dimensions and strides): a
+//! third of what the rest of an update costs. The controller keeps the last two arrays it
+//! returned. When one of them is referenced by the controller alone, nobody can see it any
+//! more, so the next update writes into it and returns it instead of a new one: what the
+//! caller gets is indistinguishable from a new array (CPython reuses a string whose only
+//! reference is about to be replaced in the same way, and numpy elides temporaries whose only
+//! reference is the expression). Two arrays, so that `u = c.update(...)`, which still holds
+//! the previous result while the next update runs, is served too. An array that is still
+//! referenced anywhere (a variable, a list, a view, a memoryview, an `out=` argument), that
+//! has a weak reference, or whose shape, strides, dtype, flags or memory were changed is
+//! never reused.
+
+use numpy::npyffi;
+use pyo3::prelude::*;
+
+use crate::convert::{float64_array, float64_array_type};
+
+/// The two arrays last returned, if any.
+#[derive(Default)]
+pub struct RecycledArrays<const N: usize> {
+    slots: [Option<Py<PyAny>>; 2],
+    /// The slot a new array replaces next.
+    next: usize,
+}
+
+impl<const N: usize> RecycledArrays<N> {
+    /// An array holding `values`: a kept one that nobody else references, or a new one, which
+    /// is then kept in place of the older of the two.
+    #[inline]
+    pub fn array<'py>(
+        &mut self,
+        py: Python<'py>,
+        values: &[f64; N],
+    ) -> PyResult<Bound<'py, PyAny>> {
+        for slot in self.slots.iter().flatten() {
+            // SAFETY: the GIL is held; `unshared_data` reads the object's fields only after
+            // checking that it is exactly a numpy array of N contiguous, writeable doubles
+            // that owns its memory and has no other reference, so that nobody can observe
+            // the write (and nothing can run between the check and the write).
+            unsafe {
+                if let Some(data) = unshared_data::<N>(py, slot.as_ptr()) {
+                    core::ptr::copy_nonoverlapping(values.as_ptr(), data, N);
+                    return Ok(slot.bind(py).clone());
+                }
+            }
+        }
+        let fresh = float64_array(py, values)?.into_any();
+        // The array it replaces, if any, lives on with whoever still holds it.
+        self.slots[self.next] = Some(fresh.clone().unbind());
+        self.next ^= 1;
+        Ok(fresh)
+    }
+}
+
+/// The data pointer of `ptr` if it is a numpy array this module may write into unseen: exactly
+/// `numpy.ndarray` (no subclass), referenced once (by the slot that holds it), without weak
+/// references, 1-D of `N` native float64 at a stride of 8, owning its C-contiguous, aligned,
+/// writeable memory (no base). Anything a caller can have changed before dropping the array
+/// (its shape, strides, dtype, flags, data) is checked.
+///
+/// SAFETY: `ptr` is a live object and the GIL is held.
+#[inline(always)]
+unsafe fn unshared_data<const N: usize>(
+    py: Python<'_>,
+    ptr: *mut pyo3::ffi::PyObject,
+) -> Option<*mut f64> {
+    const FLAGS: i32 = npyffi::flags::NPY_ARRAY_C_CONTIGUOUS
+        | npyffi::flags::NPY_ARRAY_OWNDATA
+        | npyffi::flags::NPY_ARRAY_ALIGNED
+        | npyffi::flags::NPY_ARRAY_WRITEABLE;
+    let (array_type, float64) = float64_array_type(py);
+    // SAFETY: as the function's; the fields are read as a `PyArrayObject` only once the type
+    // is exactly numpy's array type.
+    unsafe {
+        if pyo3::ffi::Py_REFCNT(ptr) != 1 || pyo3::ffi::Py_TYPE(ptr) as usize != array_type {
+            return None;
+        }
+        let a = &(*(ptr as *const npyffi::PyArrayObject)).fields;
+        let usable = a.nd == 1
+            && *a.dimensions == N as npyffi::npy_intp
+            && *a.strides == 8
+            && a.descr as usize == float64
+            && a.flags & FLAGS == FLAGS
+            && a.base.is_null()
+            && a.weakreflist.is_null();
+        usable.then_some(a.data as *mut f64)
+    }
+}
