@@ -163,8 +163,10 @@ impl RbfNetwork {
 
     /// [`step`](Self::step) of the basis in lanes: eq. (21) as written (no leakage) runs the
     /// three columns side by side, each column's sums in the order of `step`, so the bits are
-    /// those of the column-by-column loop; with leakage or projection, the general loop.
-    #[inline]
+    /// those of the column-by-column loop; with leakage or projection, the general loop. In
+    /// line, so that `gamma` is not read back from memory with loads wider than the stores that
+    /// wrote it (a store-forwarding stall).
+    #[inline(always)]
     fn step_lanes(
         &mut self,
         p: &[f64; LANES],
