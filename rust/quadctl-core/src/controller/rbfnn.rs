@@ -201,7 +201,11 @@ impl RbfNetwork {
         (Vector3::new(f01[0], f01[1], f2), self.project(sqrt(norm2)))
     }
 
-    /// `step` with the bounded adaptive law (`W += h A (p gamma^T - leak W)`).
+    /// `step` with the bounded adaptive law (`W += h A (p gamma^T - leak W)`). In line, as
+    /// [`hold`](Self::hold): out of line, their results came back through memory, where the
+    /// in-line path of [`step_lanes`](Self::step_lanes) then stored its own eight bytes at a
+    /// time for a sixteen-byte load after the branches (a store-forwarding stall).
+    #[inline(always)]
     fn step_bounded(
         &mut self,
         p: &[f64; LANES],
@@ -241,6 +245,7 @@ impl RbfNetwork {
     }
 
     /// `f_hat = W^T p` and `||W||_F` without adapting (the anti-windup hold).
+    #[inline(always)]
     pub fn hold(&self, p: &SVector<f64, NODES>) -> (Vector3<f64>, f64) {
         (self.output(p), self.weights.norm())
     }
