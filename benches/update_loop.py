@@ -1,9 +1,10 @@
 """``Controller("rbfnn-intsmc").update`` called ``N`` times from Python, for a profiler.
 
 The calls are those of section 2 of ``benches/python_bench.py``: the state and setpoint 12 s
-into Example 4.1, the same on every call, into ``out=``, from a freshly reset controller. Run
-it twice under callgrind and subtract to get the instructions of one call (interpreter loop,
-binding and core)::
+into Example 4.1, the same on every call, into ``out=`` (``python3 benches/update_loop.py N``)
+or into a new result each call that the loop drops (``... N new``), from a freshly reset
+controller. Run it twice under callgrind and subtract to get the instructions of one call
+(interpreter loop, binding and core)::
 
     valgrind --tool=callgrind --callgrind-out-file=cg.1 python3 benches/update_loop.py 1
     valgrind --tool=callgrind --callgrind-out-file=cg.n python3 benches/update_loop.py 20001
@@ -34,18 +35,28 @@ def mid_flight_sample(s: quadctl.Scenario) -> tuple[float, np.ndarray, np.ndarra
 
 def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 1
+    new = len(sys.argv) > 2 and sys.argv[2] == "new"
     s = quadctl.scenario("paper-4.1")
     t, state, setpoint = mid_flight_sample(s)
     c = quadctl.Controller("rbfnn-intsmc", rate_hz=s.rate_hz)
     u = np.zeros(4)
     c.reset()
-    loop(n, c.update, t, state, setpoint, u)
+    if new:
+        loop_new(n, c.update, t, state, setpoint)
+    else:
+        loop(n, c.update, t, state, setpoint, u)
 
 
 def loop(n: int, update, t: float, state: np.ndarray, setpoint: np.ndarray, u: np.ndarray) -> None:  # noqa: ANN001
-    """``n`` calls, the names local (as ``timeit`` has them)."""
+    """``n`` calls into ``out=u``, the names local (as ``timeit`` has them)."""
     for _ in range(n):
         update(t, state, setpoint, out=u)
+
+
+def loop_new(n: int, update, t: float, state: np.ndarray, setpoint: np.ndarray) -> None:  # noqa: ANN001
+    """``n`` calls, each result dropped (section 2's ``update(t, state, setpoint)``)."""
+    for _ in range(n):
+        update(t, state, setpoint)
 
 
 if __name__ == "__main__":
