@@ -33,6 +33,11 @@ pub struct Allocation {
 /// 2. the thrust part is moved as little as possible so that every rotor fits (attitude before
 ///    thrust, as PX4 and the Crazyflie do);
 /// 3. the yaw part is scaled by the largest factor in `[0, 1]` that keeps every rotor inside.
+///
+/// In line: out of line, its result came back through a stack slot that the controller's
+/// path without rotors filled eight bytes at a time and read back sixteen at a time after the
+/// branch (a store-forwarding stall in every update of the paper's plant).
+#[inline(always)]
 pub fn allocate(act: &Actuators, p: &QuadParams, u: &[f64; 4], trig: &EulerTrig) -> Allocation {
     let layout = act.layout;
     let m_b = trig.tau_to_body_moment(&Vector3::new(u[1], u[2], u[3]));
