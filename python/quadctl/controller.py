@@ -38,9 +38,9 @@ class Controller:
     refused before the update runs). Without ``out=`` each result is an array of its own,
     never written again while anything references it; an array the caller has dropped is
     handed out again for a later result instead of a new one being made (the controller keeps
-    the last two). ``reference=`` is the deprecated old name of ``setpoint=``.
-    ``reset()`` returns it to its initial state; ``diagnostics()`` reports the last accepted
-    update.
+    the last two; in CPython, whose reference counts say when nobody else holds one).
+    ``reference=`` is the deprecated old name of ``setpoint=``. ``reset()`` returns it to its
+    initial state; ``diagnostics()`` reports the last accepted update.
 
     ``vehicle`` (a :class:`~quadctl.Vehicle` or a preset name, default ``"paper"``) supplies the
     mass, inertia and rotor data; ``params=`` overrides them. ``rate_hz`` defaults to 500 Hz for

@@ -248,6 +248,7 @@ impl PyController {
     #[new]
     #[pyo3(signature = (name, params, gains, rate_hz, actuators=None))]
     fn new(
+        py: Python<'_>,
         name: &str,
         params: &Bound<'_, PyDict>,
         gains: &Bound<'_, PyDict>,
@@ -269,7 +270,7 @@ impl PyController {
             inner,
             kind,
             rate_hz,
-            outputs: Default::default(),
+            outputs: recycled::RecycledArrays::new(py),
         })
     }
 

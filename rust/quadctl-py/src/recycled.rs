@@ -13,21 +13,47 @@
 //! referenced anywhere (a variable, a list, a view, a memoryview, an `out=` argument), that
 //! has a weak reference, or whose shape, strides, dtype, flags or memory were changed is
 //! never reused.
+//!
+//! "Referenced by the controller alone" is read from the object's reference count, which
+//! means exactly that in CPython only; on another implementation every result is a new array.
 
 use numpy::npyffi;
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 
 use crate::convert::{float64_array, float64_array_type};
 
 /// The two arrays last returned, if any.
-#[derive(Default)]
 pub struct RecycledArrays<const N: usize> {
     slots: [Option<Py<PyAny>>; 2],
     /// The slot a new array replaces next.
     next: usize,
+    /// Whether a reference count of one means that nobody else holds the array (CPython).
+    recycle: bool,
 }
 
+/// Whether the interpreter is CPython, asked once.
+static CPYTHON: PyOnceLock<bool> = PyOnceLock::new();
+
 impl<const N: usize> RecycledArrays<N> {
+    /// No arrays kept yet.
+    pub fn new(py: Python<'_>) -> Self {
+        let recycle = *CPYTHON.get_or_init(py, || {
+            py.import("sys")
+                .and_then(|sys| {
+                    sys.getattr("implementation")?
+                        .getattr("name")?
+                        .extract::<String>()
+                })
+                .is_ok_and(|name| name == "cpython")
+        });
+        Self {
+            slots: [None, None],
+            next: 0,
+            recycle,
+        }
+    }
+
     /// An array holding `values`: a kept one that nobody else references, or a new one, which
     /// is then kept in place of the older of the two.
     #[inline]
@@ -36,6 +62,9 @@ impl<const N: usize> RecycledArrays<N> {
         py: Python<'py>,
         values: &[f64; N],
     ) -> PyResult<Bound<'py, PyAny>> {
+        if !self.recycle {
+            return Ok(float64_array(py, values)?.into_any());
+        }
         for slot in self.slots.iter().flatten() {
             // SAFETY: the GIL is held; `unshared_data` reads the object's fields only after
             // checking that it is exactly a numpy array of N contiguous, writeable doubles
