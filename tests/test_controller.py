@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+import warnings
 import weakref
 
 import numpy as np
@@ -137,8 +139,8 @@ def test_out_receives_the_output_in_place():
     np.testing.assert_array_equal(out, np.full(4, 7.0))
 
 
-def _reshaped(u):
-    u.shape = (2, 2)
+def _resized(u):
+    u.resize((8,), refcheck=False)
 
 
 def _read_only(u):
@@ -146,7 +148,14 @@ def _read_only(u):
 
 
 def _int64(u):
-    u.dtype = np.int64
+    # Setting ``dtype`` in place is deprecated from numpy 2.5 on; where it is gone, there is no
+    # such change left to guard against.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        try:
+            u.dtype = np.int64
+        except (AttributeError, TypeError):
+            pytest.skip("this numpy cannot change an array's dtype in place")
 
 
 # Ways of keeping a result (each keeps it referenced, or weakly referenced), and of reading
@@ -160,7 +169,7 @@ HOLDERS = {
     "a numpy object array": (lambda u: np.array([u, None], dtype=object), lambda h: h[0][1:]),
 }
 # ... and of changing one before dropping it.
-CHANGES = {"reshaped": _reshaped, "made read-only": _read_only, "viewed as int64": _int64}
+CHANGES = {"resized": _resized, "made read-only": _read_only, "viewed as int64": _int64}
 
 
 @pytest.mark.parametrize("hold, read", HOLDERS.values(), ids=HOLDERS.keys())
@@ -198,19 +207,26 @@ def test_a_result_changed_and_dropped_is_not_handed_out_again(change):
         del u
 
 
+@pytest.mark.skipif(sys.implementation.name != "cpython", reason="recycling reads CPython's reference counts")
 def test_a_dropped_result_is_handed_out_again():
     """The recycling is there: a result dropped before the next update is the array that
-    update returns (no new array per call), and ``u = c.update(...)`` alternates between two."""
+    update returns, and ``u = c.update(...)`` alternates between two. Arrays of the same size
+    are made in between and kept, so that a new result could not land where a freed one was
+    (the allocator hands a freed block to the next object of its size)."""
     c = quadctl.Controller("rbfnn-intsmc")
     s = np.array(SHORT.initial_state)
     r = quadctl.sample_reference(SHORT.trajectory, 0.0)
-    first = id(c.update(0.0, s, r))
+    blockers = []
+    u = c.update(0.0, s, r)
+    first = id(u)
+    del u
+    blockers += [np.empty(4) for _ in range(4)]
     assert id(c.update(1e-3, s, r)) == first
-    u = c.update(2e-3, s, r)
     ids = set()
-    for k in range(3, 20):
+    for k in range(2, 20):
         u = c.update(k * 1e-3, s, r)
         ids.add(id(u))
+        blockers += [np.empty(4) for _ in range(4)]
     assert len(ids) == 2
 
 

@@ -5,14 +5,16 @@
 //! object and data allocations, its memory-handler lookup, the dimensions and strides): a
 //! third of what the rest of an update costs. The controller keeps the last two arrays it
 //! returned. When one of them is referenced by the controller alone, nobody can see it any
-//! more, so the next update writes into it and returns it instead of a new one: what the
-//! caller gets is indistinguishable from a new array (CPython reuses a string whose only
-//! reference is about to be replaced in the same way, and numpy elides temporaries whose only
-//! reference is the expression). Two arrays, so that `u = c.update(...)`, which still holds
-//! the previous result while the next update runs, is served too. An array that is still
-//! referenced anywhere (a variable, a list, a view, a memoryview, an `out=` argument), that
-//! has a weak reference, or whose shape, strides, dtype, flags or memory were changed is
-//! never reused.
+//! more, so the next update writes into it and returns it instead of a new one (CPython
+//! reuses a string whose only reference is about to be replaced in the same way, and numpy
+//! elides temporaries whose only reference is the expression). Two arrays, so that
+//! `u = c.update(...)`, which still holds the previous result while the next update runs, is
+//! served too. An array that is still referenced anywhere (a variable, a list, a view, a
+//! memoryview, an `out=` argument), that has a weak reference, or that is no longer the
+//! contiguous, writeable float64 array of `N` it was made as, is never written again: nothing
+//! a caller holds changes. What a caller can tell: a dropped result that is weakly referenced
+//! lives on in its slot (until a new array replaces it or the controller goes), and a kept
+//! array's `sys.getrefcount` counts the slot.
 //!
 //! "Referenced by the controller alone" is read from the object's reference count, which
 //! means exactly that in CPython only; on another implementation every result is a new array.
