@@ -3,7 +3,7 @@
 //!
 //! A new numpy array of four doubles costs about 700 instructions to make and free (numpy's
 //! object and data allocations, its memory-handler lookup, the dimensions and strides): a
-//! third of what the rest of an update costs. The controller keeps the last two arrays it
+//! quarter of what the rest of an update from Python costs. The controller keeps the last two arrays it
 //! returned. When one of them is referenced by the controller alone, nobody can see it any
 //! more, so the next update writes into it and returns it instead of a new one (CPython
 //! reuses a string whose only reference is about to be replaced in the same way, and numpy

@@ -72,7 +72,8 @@ impl AttitudeLaw for IntSmcAttitude {
 
     // In line: called out of line, it read the attitude reference its caller had just stored
     // eight bytes at a time with sixteen-byte loads, which the processor cannot forward from
-    // the stores (a stall on the update's critical path; `Controller.update` 0.90 of the time).
+    // the stores (a stall on the update's critical path; with the network step's stall,
+    // `Controller.update` took 0.90 of the time once both were in line).
     #[inline(always)]
     fn torque(
         &mut self,
