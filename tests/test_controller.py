@@ -184,10 +184,13 @@ def test_a_result_still_held_is_never_written_again(hold, read):
         u = c.update(t, s, sp)
         kept.append(hold(u))
         del u
+    checked = 0
     for k, held in enumerate(kept):
-        # A weakly referenced result lives on as one of the two the controller keeps.
+        # A weakly referenced result lives on while it is one of the two the controller keeps.
         if not (isinstance(held, weakref.ref) and held() is None):
             np.testing.assert_array_equal(read(held), flight.control[k][1:])
+            checked += 1
+    assert checked >= 2
 
 
 @pytest.mark.parametrize("change", CHANGES.values(), ids=CHANGES.keys())
