@@ -121,7 +121,7 @@ def test_model_functions_agree(i):
 
 
 def _flat(metrics: dict) -> dict[str, float]:
-    from quadctl.batch import metrics_row
+    from quadctl.studies.batch import metrics_row
 
     return metrics_row(metrics)
 
@@ -138,7 +138,7 @@ def _flat(metrics: dict) -> dict[str, float]:
 def test_streaming_metrics_match_the_numpy_definitions(fly, scenario, controller):
     """The core computes the metrics while it flies (so that batches can keep metrics only);
     they must equal quadctl.metrics.compute_metrics over the recorded arrays."""
-    from quadctl.metrics import metrics_of
+    from quadctl.analysis.metrics import metrics_of
 
     r = fly(scenario, controller, "rust")
     streamed, defined = _flat(r.metrics), _flat(metrics_of(r))
@@ -195,7 +195,7 @@ def test_rust_matches_reference_on_the_rotor_plant(controller, layout):
 
 @pytest.mark.parametrize("layout", ["x", "+"])
 def test_streaming_metrics_match_the_numpy_definitions_on_the_rotor_plant(layout):
-    from quadctl.metrics import metrics_of
+    from quadctl.analysis.metrics import metrics_of
 
     sc = _every_plant_feature(quadctl.scenario("paper-4.3"))
     sc = sc.replace(actuators=dataclasses.replace(sc.actuators, layout=layout))
@@ -225,7 +225,7 @@ def test_rust_matches_reference_with_every_real_vehicle_feature_on(controller):
     assert np.abs(rust.control - ref.control).max() < 1e3 * TOLERANCE
     flags = rust.diagnostics["flags"]
     np.testing.assert_array_equal(flags, ref.diagnostics["flags"])
-    from quadctl.result import FLAG_THRUST_LIMIT, FLAG_YAW_SATURATED
+    from quadctl.model.labels import FLAG_THRUST_LIMIT, FLAG_YAW_SATURATED
 
     assert (flags & FLAG_THRUST_LIMIT).any() and (flags & FLAG_YAW_SATURATED).any()
     if controller == "rbfnn-intsmc":

@@ -32,7 +32,7 @@ def test_run_writes_arrays_metrics_and_figures(tmp_path, capsys):
 
 def test_run_a_users_file_with_the_reference_backend(tmp_path):
     import quadctl
-    from quadctl.scenario_files import scenario_to_toml
+    from quadctl.io.scenario_files import scenario_to_toml
 
     s = quadctl.scenario("paper-4.3").replace(name="mine", duration=1.0, disturbances=quadctl.Disturbances())
     path = tmp_path / "mine.toml"
@@ -55,7 +55,7 @@ def test_run_flies_se3_and_reports_a_divergence(tmp_path, capsys):
 def test_run_csv_writes_every_sample(tmp_path):
     import quadctl
     from quadctl.io import load_csv
-    from quadctl.scenario_files import scenario_to_toml
+    from quadctl.io.scenario_files import scenario_to_toml
 
     s = quadctl.scenario("paper-4.1").replace(name="short", duration=0.5, disturbances=quadctl.Disturbances())
     (tmp_path / "short.toml").write_text(scenario_to_toml(s))

@@ -257,10 +257,10 @@ def _corrupted(k: int, t: float, state: np.ndarray, sp: np.ndarray):
     where = (h // 3) % 3
     if where == 0:
         state[i] = bad
-        return t, state, sp, rf"state\[{i}\] \({quadctl.result.STATE_LABELS[i]}\) is {bad!r}"
+        return t, state, sp, rf"state\[{i}\] \({quadctl.model.labels.STATE_LABELS[i]}\) is {bad!r}"
     if where == 1:
         sp[i] = bad
-        return t, state, sp, rf"setpoint\[{i}\] \({quadctl.trajectories.SETPOINT_LABELS[i]}\) is {bad!r}"
+        return t, state, sp, rf"setpoint\[{i}\] \({quadctl.model.labels.SETPOINT_LABELS[i]}\) is {bad!r}"
     return bad, state, sp, rf"t is {bad!r}"
 
 

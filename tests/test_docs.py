@@ -71,7 +71,7 @@ def test_the_python_blocks_run(doc, tmp_path):
 
 
 def test_the_full_scenario_example_loads():
-    from quadctl.scenario_files import parse_scenario
+    from quadctl.io.scenario_files import parse_scenario
 
     full = [code for _, _, code in blocks(ROOT / "docs" / "scenarios.md", "toml") if "[initial_state]" in code]
     assert len(full) == 1

@@ -79,7 +79,7 @@ def test_bad_se3_gains_are_named(field, value, match):
 @pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("-inf")])
 def test_the_core_checks_se3_gains_on_its_own(field, value):
     """Gains dictionaries that bypass the dataclass, to a flight and to a controller."""
-    from quadctl._bridge import flight_config, gains_config, params_config
+    from quadctl.model.config import flight_config, gains_config, params_config
 
     gains = gains_config(S.gains)
     gains[field] = value
@@ -101,7 +101,7 @@ def test_parameter_error_is_a_value_error():
 
 def test_the_core_validates_on_its_own():
     """Dictionaries that bypass the Python dataclasses are still checked by the core."""
-    from quadctl._bridge import flight_config, gains_config
+    from quadctl.model.config import flight_config, gains_config
 
     flight = flight_config(S)
     flight["params"]["m"] = -1.0

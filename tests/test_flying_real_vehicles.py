@@ -108,10 +108,10 @@ def test_the_paper_mode_flies_without_the_uncertainty(scenario, controller):
 def test_paper_4_1_without_uncertainty_floors_the_thrust_and_keeps_the_attitude_bounded():
     r = quadctl.simulate(quadctl.scenario("paper-4.1").replace(uncertainty=False))
     flags = r.diagnostics["flags"]
-    floored = (flags & quadctl.result.FLAG_THRUST_FLOOR) > 0
+    floored = (flags & quadctl.model.labels.FLAG_THRUST_FLOOR) > 0
     assert floored.any()
     # While floored the command points the floor's thrust along a: never an arcsin clamp there.
-    clamps = (flags & (quadctl.result.FLAG_PHI_CLAMP | quadctl.result.FLAG_THETA_CLAMP)) > 0
+    clamps = (flags & (quadctl.model.labels.FLAG_PHI_CLAMP | quadctl.model.labels.FLAG_THETA_CLAMP)) > 0
     assert not (floored & clamps).any()
     assert np.all(np.abs(r.diagnostics["attitude_command"]) <= math.pi / 2)
 
@@ -133,7 +133,7 @@ def test_the_controller_returns_what_the_rotors_can_make_and_the_rotor_commands(
     # The returned [T, tau] is what these rotor speeds make (eq. 1 for the X layout, tau = W^T M_b).
     w = omega**2
     assert u[0] == pytest.approx(v.params.b * w.sum(), rel=1e-12)
-    assert d["flags"] & quadctl.result.FLAG_TILT_LIMIT
+    assert d["flags"] & quadctl.model.labels.FLAG_TILT_LIMIT
 
 
 def test_the_rule_refuses_a_vehicle_that_cannot_lift_itself():

@@ -12,7 +12,7 @@ import numpy as np
 
 import quadctl
 from quadctl.io import load_csv, recovery_json, save_csv, save_metrics
-from quadctl.result import STATE_LABELS
+from quadctl.model.labels import STATE_LABELS
 
 
 def _short(name: str, duration: float) -> quadctl.Scenario:

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import quadctl
-from quadctl import batch, memory
+from quadctl import batch
+from quadctl.flights import memory
 
 LIMIT = 3 * 2**30  # a 3 GiB address space: the interpreter and numpy fit, 7 GB of arrays do not
 
@@ -56,7 +57,7 @@ def test_the_core_turns_a_failed_reservation_into_an_error():
     out = _run_limited(
         """
         import sys, quadctl
-        from quadctl._bridge import flight_config, gains_config
+        from quadctl.model.config import flight_config, gains_config
         s = quadctl.scenario("paper-4.1").replace(duration=20000.0)
         try:
             quadctl._core.simulate(flight_config(s), gains_config(s.gains), "rbfnn-intsmc", 1)

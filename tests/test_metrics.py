@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadctl.errors import ParameterError
-from quadctl.metrics import (
+from quadctl.analysis.metrics import (
     METRIC_KEYS,
     METRIC_UNITS,
     compute_metrics,
@@ -19,9 +18,10 @@ from quadctl.metrics import (
     onsets_of,
     rotor_squared_speeds,
 )
-from quadctl.params import QuadParams
-from quadctl.result import SimResult
-from quadctl.scenario import Disturbances, Harmonic, Scenario
+from quadctl.errors import ParameterError
+from quadctl.flights.result import SimResult
+from quadctl.model.params import QuadParams
+from quadctl.model.scenario import Disturbances, Harmonic, Scenario
 
 P = QuadParams()
 HOVER = P.m * P.g

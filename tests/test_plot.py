@@ -11,8 +11,8 @@ from matplotlib.figure import Figure
 
 from quadctl import plot
 from quadctl.errors import ParameterError
-from quadctl.result import SimResult
-from quadctl.scenario import Disturbances, Harmonic, Scenario
+from quadctl.flights.result import SimResult
+from quadctl.model.scenario import Disturbances, Harmonic, Scenario
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 ONSETS = {"x": 0.5, "phi": 1.0, "theta": 1.0}  # two channels at the same time share one line
@@ -225,7 +225,7 @@ def test_save_figures_default_prefix_is_the_scenario_name(tmp_path):
 
 
 def _batch(values: list[float], status: list[str]):
-    from quadctl.batch import BatchResult
+    from quadctl.studies.batch import BatchResult
 
     return BatchResult({"index": np.arange(len(values)), "status": np.array(status), "pos_rms_total": np.array(values)})
 

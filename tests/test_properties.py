@@ -163,7 +163,7 @@ LEAVES = st.one_of(HOSTILE, st.sampled_from(["x", True, [], {}, [1.0, "a"], 2**6
 def near_valid_document(draw):
     """A shipped scenario, re-timed, as a TOML document with 0 to 3 mutations: a key removed,
     a value replaced by a hostile one or a wrong type, an unknown key added."""
-    from quadctl.scenario_files import scenario_to_toml, tomllib
+    from quadctl.io.scenario_files import scenario_to_toml, tomllib
 
     base = quadctl.scenario(draw(st.sampled_from(["paper-4.1", "paper-4.2", "paper-4.3"])))
     base = base.replace(
@@ -192,7 +192,7 @@ def near_valid_document(draw):
 @_settings(400)
 @given(st.one_of(DOCUMENT, near_valid_document()))
 def test_the_loader_returns_a_scenario_or_a_scenario_error(doc):
-    from quadctl.scenario_files import parse_scenario, scenario_to_toml
+    from quadctl.io.scenario_files import parse_scenario, scenario_to_toml
 
     try:
         s = parse_scenario(to_toml(doc), "random.toml")
@@ -209,7 +209,7 @@ def test_the_loader_returns_a_scenario_or_a_scenario_error(doc):
 @_settings(200)
 @given(st.text(max_size=200))
 def test_any_text_is_a_scenario_error_or_a_scenario(text):
-    from quadctl.scenario_files import parse_scenario
+    from quadctl.io.scenario_files import parse_scenario
 
     try:
         parse_scenario(text, "text.toml")

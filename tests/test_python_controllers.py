@@ -1,5 +1,5 @@
 """Controllers written in Python, flown on the Rust plant by ``quadctl.simulate``, the batch
-functions and the command line (quadctl.python_controllers, docs/own-controller.md).
+functions and the command line (quadctl.flights.python_controllers, docs/own-controller.md).
 
 The controllers are defined at module level so that the worker processes of a batch can
 unpickle them (they import this module by name)."""
@@ -16,7 +16,7 @@ import pytest
 
 import quadctl
 from quadctl.cli import main
-from quadctl.python_controllers import load_controller
+from quadctl.flights.python_controllers import load_controller
 
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "own-controller"
 CASCADED_PID = f"{DOCS / 'cascaded_pid.py'}:CascadedPID"
@@ -345,7 +345,7 @@ def test_an_unpicklable_controller_needs_one_worker():
 
 
 def test_the_command_line_flies_module_colon_class(tmp_path, capsys, monkeypatch):
-    from quadctl.scenario_files import scenario_to_toml
+    from quadctl.io.scenario_files import scenario_to_toml
 
     (tmp_path / "short.toml").write_text(scenario_to_toml(short(duration=1.0).replace(name="short")))
     (tmp_path / "my_hover.py").write_text(
@@ -371,7 +371,7 @@ def test_the_command_line_flies_module_colon_class(tmp_path, capsys, monkeypatch
 
 
 def test_the_sweep_command_flies_a_python_controller_in_worker_processes(tmp_path, capsys):
-    from quadctl.scenario_files import scenario_to_toml
+    from quadctl.io.scenario_files import scenario_to_toml
 
     # 6 s: the summary plot needs the metrics after the 5 s transient.
     (tmp_path / "short.toml").write_text(scenario_to_toml(short(duration=6.0).replace(name="short")))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import quadctl
-from quadctl import real_vehicles
+from quadctl.studies import real_vehicles
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "real-vehicles.md"
 

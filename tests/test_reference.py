@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 
 from quadctl.errors import ParameterError
-from quadctl.params import Gains, QuadParams
+from quadctl.model.labels import FLAG_PHI_CLAMP, FLAG_THETA_CLAMP, FLAG_THRUST_FLOOR
+from quadctl.model.params import Gains, QuadParams
+from quadctl.model.scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
 from quadctl.reference import (
     CONTROLLERS,
     body_moment_to_tau,
@@ -42,8 +44,6 @@ from quadctl.reference.controllers import (
 from quadctl.reference.integrator import rk4_period, rk4_step
 from quadctl.reference.noise import noise_block, normal, splitmix64, uniform
 from quadctl.reference.trajectory import WaypointSampler, sample
-from quadctl.result import FLAG_PHI_CLAMP, FLAG_THETA_CLAMP, FLAG_THRUST_FLOOR
-from quadctl.scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
 
 P = QuadParams()
 G = Gains()

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from quadctl import reproduce as rep
 from quadctl.cli import main
+from quadctl.studies import reproduce as rep
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "reproduction.md"
 

@@ -5,12 +5,13 @@ from __future__ import annotations
 import pytest
 
 import quadctl
-from quadctl import _core, batch, result
-from quadctl._bridge import flight_config
+from quadctl import _core, batch
 from quadctl.errors import ParameterError
+from quadctl.model import labels
+from quadctl.model.config import flight_config
+from quadctl.model.vehicles import LAYOUTS
 from quadctl.reference import closed_loop as reference_loop
 from quadctl.reference import controllers as reference_controllers
-from quadctl.vehicles import LAYOUTS
 
 S = quadctl.scenario("paper-4.1")
 CALM = S.replace(disturbances=quadctl.Disturbances())
@@ -22,8 +23,8 @@ def test_controller_names_are_the_cores():
 
 
 def test_flag_bits_are_the_cores():
-    assert {name: getattr(result, f"FLAG_{name}") for name in _core.FLAGS} == _core.FLAGS
-    assert {n for n in result.__all__ if n.startswith("FLAG_")} == {f"FLAG_{n}" for n in _core.FLAGS}
+    assert {name: getattr(labels, f"FLAG_{name}") for name in _core.FLAGS} == _core.FLAGS
+    assert {n for n in labels.__all__ if n.startswith("FLAG_")} == {f"FLAG_{n}" for n in _core.FLAGS}
     bits = list(_core.FLAGS.values())
     assert all(b > 0 and b & (b - 1) == 0 for b in bits) and len(set(bits)) == len(bits)
 

@@ -10,15 +10,15 @@ import pytest
 
 import quadctl
 from quadctl.errors import ParameterError, ScenarioError
-from quadctl.params import Gains, QuadParams
-from quadctl.scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
-from quadctl.scenario_files import (
+from quadctl.io.scenario_files import (
     builtin_scenario,
     builtin_scenarios,
     load_scenario,
     parse_scenario,
     scenario_to_toml,
 )
+from quadctl.model.params import Gains, QuadParams
+from quadctl.model.scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "python" / "quadctl" / "scenarios"
 

@@ -100,7 +100,7 @@ def test_scenario_replace_accepts_partial_params_and_gains():
 
 def test_python_and_rust_defaults_are_the_same():
     """The defaults live on both sides of the boundary (Rust users get them too); they must not drift."""
-    from quadctl._bridge import gains_config, params_config
+    from quadctl.model.config import gains_config, params_config
 
     assert quadctl._core.default_params() == params_config(quadctl.QuadParams())
     assert quadctl._core.default_gains() == gains_config(quadctl.Gains())
@@ -113,7 +113,7 @@ def test_both_backends_count_the_steps_alike(backend):
     s = SHORT.replace(duration=0.0025)
     assert s.steps == 3
     assert len(quadctl.simulate(s, backend=backend).t) == 4
-    from quadctl.scenario import control_periods
+    from quadctl.model.scenario import control_periods
 
     assert [control_periods(d, 1000.0) for d in (0.0005, 0.0015, 0.0025, 0.00249999)] == [1, 2, 3, 2]
 

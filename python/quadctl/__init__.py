@@ -1,6 +1,13 @@
 """quadctl: quadrotor flight control with adaptive RBF neural networks and double-loop
 integral sliding mode control, on a Rust core.
 
+The package, by concept (each imports only those before it): :mod:`quadctl.model` (parameters,
+vehicles, scenarios, trajectories, labels), :mod:`quadctl.reference` (the pure-Python oracle),
+:mod:`quadctl.flights` (``simulate``, ``Controller``, your own controllers, results),
+:mod:`quadctl.analysis` (metrics, tables, plots), :mod:`quadctl.io` (TOML, npz, CSV, JSON),
+:mod:`quadctl.studies` (batches and sweeps, the paper's reproduction, the real vehicles),
+:mod:`quadctl.cli` and :mod:`quadctl.gym`. The names users reach for are here at the top.
+
 The paper: "Adaptive RBFNNs/integral sliding mode control for a quadrotor aircraft".
 Start with::
 
@@ -13,20 +20,35 @@ Start with::
 
 from __future__ import annotations
 
-from . import batch, dynamics, metrics, plot
+from . import errors, io
 from ._core import __version__
-from .controller import Controller
+from .analysis import metrics, plot
 from .errors import InternalError, ParameterError, QuadctlError, ScenarioError
-from .params import Gains, QuadParams
-from .python_controllers import ControllerOutputError, ControllerProtocol
-from .result import SimResult
-from .scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Sensors, Waypoints, Wind
-from .scenario_files import builtin_scenario as scenario
-from .scenario_files import builtin_scenarios as scenarios
-from .scenario_files import load_scenario
-from .simulate import BACKENDS, CONTROLLERS, simulate
-from .trajectories import sample_reference, setpoint
-from .vehicles import Actuators, Vehicle, vehicle, vehicles
+from .flights import BACKENDS, Controller, ControllerOutputError, ControllerProtocol, SimResult, simulate
+from .io.scenario_files import builtin_scenario as scenario
+from .io.scenario_files import builtin_scenarios as scenarios
+from .io.scenario_files import load_scenario
+from .model import (
+    CONTROLLERS,
+    Actuators,
+    Axis,
+    Disturbances,
+    Gains,
+    Harmonic,
+    Noise,
+    QuadParams,
+    Scenario,
+    Sensors,
+    Vehicle,
+    Waypoints,
+    Wind,
+    dynamics,
+    sample_reference,
+    setpoint,
+    vehicle,
+    vehicles,
+)
+from .studies import batch
 
 __all__ = [
     "__version__",
@@ -54,6 +76,8 @@ __all__ = [
     "Wind",
     "batch",
     "dynamics",
+    "errors",
+    "io",
     "metrics",
     "plot",
     "load_scenario",

@@ -1,6 +1,6 @@
 """Type stub of the compiled extension ``quadctl._core`` (rust/quadctl-py).
 
-Configuration dictionaries are the ones built by ``quadctl._bridge``; every function raises
+Configuration dictionaries are the ones built by ``quadctl.model.config``; every function raises
 ``quadctl.errors.ParameterError`` for a missing, mistyped or out-of-range value and
 ``quadctl.errors.InternalError`` if the core fails internally.
 """
@@ -25,7 +25,7 @@ MAX_SEGMENTS: int
 BYTES_PER_SAMPLE: int
 """Bytes one recorded sample takes (``TrajectoryRecorder::BYTES_PER_SAMPLE``)."""
 FLAGS: dict[str, int]
-"""The bits of ``diagnostics['flags']`` by name (``PHI_CLAMP``, ...; ``quadctl.result.FLAG_*``)."""
+"""The bits of ``diagnostics['flags']`` by name (``PHI_CLAMP``, ...; ``quadctl.model.labels.FLAG_*``)."""
 LAYOUTS: tuple[str, ...]
 """Rotor layouts (``"+"``, ``"x"``)."""
 NETWORK_INPUTS: tuple[str, ...]

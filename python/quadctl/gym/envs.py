@@ -20,13 +20,13 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .. import _core
-from .._bridge import flight_config, gains_config
 from ..errors import ParameterError
-from ..params import Gains
-from ..scenario import Axis, Harmonic, Scenario
-from ..scenario_files import resolve_scenario
-from ..vehicles import Vehicle
-from ..vehicles import vehicle as preset
+from ..io.scenario_files import resolve_scenario
+from ..model.config import flight_config, gains_config
+from ..model.params import Gains
+from ..model.scenario import Axis, Harmonic, Scenario
+from ..model.vehicles import Vehicle
+from ..model.vehicles import vehicle as preset
 
 __all__ = [
     "TASKS",

@@ -14,9 +14,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..params import QuadParams
-from ..result import FLAG_ATTITUDE_SATURATED, FLAG_THRUST_LIMIT, FLAG_YAW_SATURATED
-from ..vehicles import Actuators
+from ..model.labels import FLAG_ATTITUDE_SATURATED, FLAG_THRUST_LIMIT, FLAG_YAW_SATURATED
+from ..model.params import QuadParams
+from ..model.vehicles import Actuators
 from .dynamics import body_moment_to_tau, tau_to_body_moment
 from .plant import _allocation, rotor_wrench
 

@@ -24,8 +24,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..params import QuadParams
-from ..scenario import Scenario
+from ..model.params import QuadParams
+from ..model.scenario import Scenario
 from .controllers import make_controller
 from .dynamics import state_derivative
 from .integrator import rk4_period

@@ -30,9 +30,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import ParameterError
-from ..params import Gains, QuadParams
-from ..result import FLAG_PHI_CLAMP, FLAG_THETA_CLAMP, FLAG_THRUST_FLOOR, FLAG_THRUST_LIMIT, FLAG_TILT_LIMIT
-from ..vehicles import Actuators
+from ..model.labels import FLAG_PHI_CLAMP, FLAG_THETA_CLAMP, FLAG_THRUST_FLOOR, FLAG_THRUST_LIMIT, FLAG_TILT_LIMIT
+from ..model.params import Gains, QuadParams
+from ..model.vehicles import Actuators
 from .allocation import allocate
 from .dynamics import coriolis_matrix, mass_matrix
 from .se3 import Se3

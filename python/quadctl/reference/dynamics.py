@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..params import QuadParams
+from ..model.params import QuadParams
 
 __all__ = [
     "STATE_SIZE",

@@ -15,9 +15,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..params import QuadParams
-from ..scenario import Scenario, Sensors, Wind
-from ..vehicles import Actuators
+from ..model.params import QuadParams
+from ..model.scenario import Scenario, Sensors, Wind
+from ..model.vehicles import Actuators
 from .dynamics import body_moment_to_tau, state_derivative, tau_to_body_moment
 from .noise import normal
 

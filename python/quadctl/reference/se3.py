@@ -25,8 +25,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import ParameterError
-from ..params import Gains, QuadParams
-from ..result import FLAG_THRUST_FLOOR
+from ..model.labels import FLAG_THRUST_FLOOR
+from ..model.params import Gains, QuadParams
 from .dynamics import body_moment_to_tau, body_rate_matrix, rotation_matrix
 
 __all__ = ["DEGENERATE_HEADING", "Se3", "attitude_error", "desired_rotation", "euler_angles", "vee"]

@@ -4,9 +4,9 @@ A sample at time ``t`` is the 12-vector (algorithm.md section 1)::
 
     r = [xi_r (3), xi_r_d (3), xi_r_dd (3), psi_r, psi_r_d, psi_r_dd]
 
-- :class:`~quadctl.scenario.Harmonic` (Examples 4.1 and 4.3): each of ``x, y, z, psi`` is
+- :class:`~quadctl.Harmonic` (Examples 4.1 and 4.3): each of ``x, y, z, psi`` is
   ``offset + rate t + a cos(w t) + b sin(w t)``, derivatives analytic.
-- :class:`~quadctl.scenario.Waypoints` (Example 4.2): straight segments ``P_{i-1} -> P_i`` over
+- :class:`~quadctl.Waypoints` (Example 4.2): straight segments ``P_{i-1} -> P_i`` over
   ``[t_{i-1}, t_i)``, each flown rest-to-rest with the quintic time law
   ``sigma(u) = 10u^3 - 15u^4 + 6u^5``, ``u = (t - t_{i-1}) / T_i``; before ``t_0 = 0`` and after the
   last segment the reference rests at the first/last point. The segment start times are the
@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
-from ..scenario import Axis, Harmonic, Trajectory, Waypoints
+from ..model.scenario import Axis, Harmonic, Trajectory, Waypoints
 
 __all__ = ["harmonic_axis", "quintic", "sample_harmonic", "WaypointSampler", "make_sampler", "sample"]
 

@@ -1,5 +1,5 @@
 //! Reading the configuration dictionaries that the Python layer builds from a `Scenario`
-//! (see `quadctl/_bridge.py`) into the core's types. Every missing or mistyped key is a
+//! (see `python/quadctl/model/config.py`) into the core's types. Every missing or mistyped key is a
 //! `ParameterError` naming it.
 
 use nalgebra::Vector3;

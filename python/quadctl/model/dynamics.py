@@ -10,8 +10,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from . import _core
-from ._bridge import params_config
+from .. import _core
+from .config import params_config
 from .params import QuadParams
 
 __all__ = ["mass_matrix", "coriolis_matrix", "state_derivative", "rotor_mix", "rotor_unmix"]

@@ -11,8 +11,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 
-from . import _core
-from .errors import ParameterError
+from .. import _core
+from ..errors import ParameterError
 
 __all__ = ["QuadParams", "Gains", "check_positive", "check_finite", "check_with_the_core"]
 

@@ -11,8 +11,8 @@ import pytest
 
 import quadctl
 from quadctl import batch
-from quadctl.result import CONTROL_LABELS, STATE_LABELS
-from quadctl.tables import sample_columns
+from quadctl.io import sample_columns
+from quadctl.model.labels import CONTROL_LABELS, STATE_LABELS
 
 SHORT = quadctl.scenario("paper-4.1").replace(duration=2.0, disturbances=quadctl.Disturbances())
 

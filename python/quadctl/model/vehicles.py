@@ -12,8 +12,9 @@ import difflib
 import math
 from dataclasses import dataclass, fields
 
-from . import _core
-from .errors import ParameterError
+from .. import _core
+from ..errors import ParameterError
+from .config import params_config
 from .params import Gains, QuadParams, check_finite, check_with_the_core
 
 __all__ = ["Actuators", "Vehicle", "LAYOUTS", "vehicle", "vehicles"]
@@ -75,8 +76,6 @@ class Vehicle:
         """The gains of ``controller`` for this vehicle at ``rate_hz`` by the gain rule of
         ``docs/controllers.md``: from the mass, inertia, rotor authority, motor time constant
         and the control rate (the paper's gains for a vehicle without actuators)."""
-        from ._bridge import params_config
-
         if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not rate_hz > 0:
             raise ParameterError(f"rate_hz must be finite and > 0, got {rate_hz!r}")
         act = None if self.actuators is None else self.actuators.as_dict()

@@ -7,13 +7,13 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
-from ._bridge import gains_config, params_config
-from .errors import ParameterError
-from .params import Gains, QuadParams
-from .simulate import check_controller
-from .vehicles import Vehicle
-from .vehicles import vehicle as preset
+from .. import _core
+from ..errors import ParameterError
+from ..model.config import gains_config, params_config
+from ..model.labels import check_controller
+from ..model.params import Gains, QuadParams
+from ..model.vehicles import Vehicle
+from ..model.vehicles import vehicle as preset
 
 __all__ = ["Controller"]
 

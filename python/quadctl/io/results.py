@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .result import SimResult
+from ..flights.result import SimResult, sample_columns
 
 __all__ = ["save_arrays", "save_metrics", "load_arrays", "save_csv", "load_csv", "jsonable", "recovery_json"]
 
@@ -30,13 +30,11 @@ def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def save_csv(result: SimResult, path: str | Path) -> Path:
-    """One row per recorded sample, one column per component (:func:`quadctl.tables.sample_columns`:
+    """One row per recorded sample, one column per component (:func:`quadctl.io.sample_columns`:
     ``t, x, ..., psid, x_r, ..., psid_r, T, tau1, tau2, tau3,`` then the diagnostics), a header
     row of the column names. Floats are written as ``repr`` gives them (the shortest text that
     reads back to the same double; ``nan``, ``inf``), integers as integers, so the file reads
     back to the arrays exactly."""
-    from .tables import sample_columns
-
     path = Path(path)
     columns = sample_columns(result)
     text = [_csv_texts(v) for v in columns.values()]

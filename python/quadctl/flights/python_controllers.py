@@ -33,10 +33,15 @@ after every update), and otherwise the attitude that flies the setpoint exactly:
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import copy
+import importlib
+import inspect
 import math
+import multiprocessing
 import os
+import pickle
 import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -44,16 +49,15 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from . import _core
-from ._bridge import flight_config
-from .errors import ParameterError
-from .memory import check_recording, recorded_bytes
-from .result import SimResult
-from .scenario import Scenario
+from .. import _core
+from ..errors import ParameterError
+from ..model.config import flight_config, gains_config
+from ..model.labels import check_controller
+from ..model.scenario import Scenario
+from .memory import check_recording, record_every, recorded_bytes
+from .result import SimResult, result_from_core
 
-if TYPE_CHECKING:  # imported where used, to keep `import quadctl` light
-    import concurrent.futures
-
+if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
 __all__ = [
@@ -157,7 +161,6 @@ def check_any_controller(controller: object) -> object:
     """A built-in controller's name (checked) or a Python controller / factory, unchanged."""
     if is_python_controller(controller):
         return controller
-    from .simulate import check_controller
 
     if isinstance(controller, str):
         return check_controller(controller)
@@ -171,8 +174,6 @@ def make_controller(controller: object, scenario: Scenario, copy_object: bool = 
     """The controller object to fly ``scenario`` with: ``controller`` itself (or a deep copy
     with ``copy_object``), or what the factory ``controller`` returns for it."""
     if _is_factory(controller):
-        import inspect
-
         try:
             takes_scenario = "scenario" in inspect.signature(controller).parameters  # type: ignore[arg-type]
         except (TypeError, ValueError):
@@ -203,7 +204,6 @@ def simulate_python(
     scenario: Scenario, controller: object, backend: str = "rust", record: str | int = "full"
 ) -> SimResult:
     """:func:`quadctl.simulate` for a Python controller (or factory); see the module's doc."""
-    from .simulate import record_every, result_from_core
 
     if backend != "rust":
         raise ParameterError(
@@ -258,7 +258,6 @@ def python_pool(controllers: Sequence[object], workers: int, flights: int) -> It
     if not python or workers <= 1 or flights <= 1:
         yield None
         return
-    import pickle
 
     for c in {id(c): c for c in python}.values():
         try:
@@ -268,8 +267,6 @@ def python_pool(controllers: Sequence[object], workers: int, flights: int) -> It
                 f"the controller {controller_label(c)} cannot be pickled for the worker processes ({e}); "
                 "define it at module level in an importable module, or pass workers=1"
             ) from None
-    import concurrent.futures
-    import multiprocessing
 
     pool = concurrent.futures.ProcessPoolExecutor(
         max_workers=min(workers, flights), mp_context=multiprocessing.get_context("spawn")
@@ -295,8 +292,6 @@ def fly_mixed(
     named = [i for i, c in enumerate(controllers) if isinstance(c, str)]
     python = [i for i, c in enumerate(controllers) if not isinstance(c, str)]
     if named:
-        from ._bridge import gains_config
-
         jobs = [(flight_config(scenarios[i]), gains_config(scenarios[i].gains), controllers[i]) for i in named]
         for i, raw in zip(named, _core.simulate_batch(jobs, every, workers), strict=True):
             out[i] = raw
@@ -337,7 +332,6 @@ def load_controller(spec: str) -> object:
             sys.path.insert(0, folder)
     elif os.getcwd() not in sys.path and "" not in sys.path:
         sys.path.insert(0, os.getcwd())
-    import importlib
 
     try:
         module = importlib.import_module(module_name)

@@ -1,6 +1,6 @@
 """Figures of a flight, after the paper's Figures 5-16.
 
-Each function takes one :class:`~quadctl.result.SimResult` or a list of them (overlaid, one
+Each function takes one :class:`~quadctl.SimResult` or a list of them (overlaid, one
 colour per result, labelled by controller name), draws the reference once (dashed black) and
 marks the disturbance onsets of the first result's scenario with thin vertical lines labelled
 by channel. Every function returns a :class:`matplotlib.figure.Figure`; none of them shows it.
@@ -32,9 +32,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .errors import ParameterError
-from .result import SimResult
-from .scenario import CHANNELS, Scenario
+from ..errors import ParameterError
+from ..flights.result import SimResult
+from ..model.labels import CHANNELS
+from ..model.scenario import Scenario
+from ..reference.metrics import METRIC_UNITS
 
 if TYPE_CHECKING:  # annotations only: matplotlib is imported when a figure is drawn
     from matplotlib.axes import Axes
@@ -349,7 +351,7 @@ def noise(noise: object, t: object, scenario: Scenario | None = None, title: str
     """The noise applied to the six disturbance channels (Fig. 10): forces on x, y, z (N, left)
     and torques on phi, theta, psi (N m, right), 3 x 2 axes.
 
-    ``noise`` is ``(n, 6)`` in :data:`~quadctl.scenario.CHANNELS` order, row ``k`` held over
+    ``noise`` is ``(n, 6)`` in :data:`~quadctl.model.labels.CHANNELS` order, row ``k`` held over
     ``[t_k, t_{k+1})``; ``t`` has ``n`` times, or ``n + 1`` (a flight's sample times: noise is
     drawn for every integrated period, not for the last sample), then the last is dropped. With
     ``scenario``, its disturbance onsets are marked too."""
@@ -439,8 +441,6 @@ def error_distributions(
     complete are left out and counted in the legend, and so are values that are not finite (a
     metric a flight does not define). The scale is logarithmic when every value left is
     positive, linear otherwise (a zero error cannot be drawn on a log scale)."""
-    from .metrics import METRIC_UNITS
-
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 4.0), squeeze=False)
     labels = list(batches)

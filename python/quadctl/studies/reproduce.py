@@ -17,10 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import save_arrays, save_metrics
-from .result import SimResult
-from .scenario_files import builtin_scenario
-from .simulate import simulate
+from ..analysis import plot
+from ..flights.result import SimResult
+from ..flights.simulate import simulate
+from ..io.results import save_arrays, save_metrics
+from ..io.scenario_files import builtin_scenario
 
 __all__ = [
     "EXAMPLES",
@@ -301,8 +302,6 @@ def reproduce(out: Path, progress: bool = True, doc: Path | None = None) -> Path
     """Run everything; write ``out/report.md``, ``out/figures/*.png``, ``out/data/*.npz|json``.
     Prints the metrics tables; returns the report's path. With ``doc``, also refresh the
     generated block of that Markdown file (figure links relative to it)."""
-    from . import plot
-
     say = _progress(progress)
     t0 = time.perf_counter()
     out = Path(out)

@@ -12,9 +12,17 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .errors import QuadctlError
-from .scenario_files import resolve_scenario
-from .simulate import BACKENDS, CONTROLLERS
+from ..analysis import plot
+from ..analysis.metrics import metrics_table
+from ..errors import QuadctlError
+from ..flights.python_controllers import load_controller
+from ..flights.simulate import BACKENDS, simulate
+from ..io.results import save_arrays, save_csv, save_metrics
+from ..io.scenario_files import builtin_scenarios, resolve_scenario
+from ..model.labels import CONTROLLERS
+from ..studies.real_vehicles import write_report
+from ..studies.reproduce import reproduce
+from .sweep import run_sweep
 
 __all__ = ["main", "EXIT_INTERRUPTED"]
 
@@ -23,11 +31,6 @@ EXIT_INTERRUPTED = 130
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from . import plot
-    from .io import save_arrays, save_csv, save_metrics
-    from .metrics import metrics_table
-    from .simulate import simulate
-
     scenario = resolve_scenario(args.scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -53,8 +56,6 @@ def _controller(name: str) -> object:
     """A built-in controller's name, or the class, factory or object that ``module:Class`` names."""
     if ":" not in name:
         return name
-    from .python_controllers import load_controller
-
     return load_controller(name)
 
 
@@ -68,30 +69,22 @@ def _controller_arg(name: str) -> str:
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
-    from .scenario_files import builtin_scenarios
-
     for name, description in builtin_scenarios().items():
         print(f"{name:20s} {description}")
     return 0
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import reproduce
-
     reproduce(Path(args.out), progress=not args.quiet, doc=Path(args.update_doc) if args.update_doc else None)
     return 0
 
 
 def _cmd_real_vehicles(args: argparse.Namespace) -> int:
-    from .real_vehicles import write_report
-
     write_report(Path(args.out), doc=Path(args.update_doc) if args.update_doc else None, progress=not args.quiet)
     return 0
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep_cli import run_sweep
-
     return run_sweep(args)
 
 

@@ -14,6 +14,7 @@ A run whose draw the scenario rejects (a negative mass) becomes a row with statu
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import csv
 import dataclasses
 import hashlib
@@ -27,16 +28,22 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import _core
-from ._bridge import flight_config, gains_config
-from .errors import ParameterError
-from .memory import STATE_BYTES_PER_SAMPLE, bytes_per_flight, check_recording, recorded_bytes
-from .result import SimResult
-from .scenario import CHANNELS, Scenario
-from .simulate import record_every, result_from_core
-
-if TYPE_CHECKING:  # imported where used, to keep `import quadctl` light
-    import concurrent.futures
+from .. import _core
+from ..errors import ParameterError
+from ..flights.memory import STATE_BYTES_PER_SAMPLE, bytes_per_flight, check_recording, record_every, recorded_bytes
+from ..flights.python_controllers import (
+    check_any_controller,
+    controller_label,
+    describe_controller,
+    fly_mixed,
+    is_python_controller,
+    python_pool,
+)
+from ..flights.result import SimResult, require_pandas, result_from_core
+from ..io.results import jsonable
+from ..model.config import flight_config, gains_config
+from ..model.labels import CHANNELS, STATE_LABELS
+from ..model.scenario import Scenario
 
 __all__ = [
     "BatchResult",
@@ -128,9 +135,8 @@ class BatchResult:
     def to_dataframe(self) -> Any:
         """``table`` as a ``pandas.DataFrame``: one row per flight, the same columns in the same
         order. Needs pandas (``pip install "quadctl[pandas]"``)."""
-        from .tables import table_dataframe
-
-        return table_dataframe(self.table)
+        pd = require_pandas()
+        return pd.DataFrame({k: np.asarray(v) for k, v in self.table.items()})
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
         """The table as CSV (the ``csv`` module's quoting; floats in full precision, ``inf``
@@ -181,8 +187,6 @@ def _fly_chunk(
     scenarios: Sequence[Scenario], controllers: Sequence[Any], every: int | None, workers: int, pool: Any = None
 ) -> list[dict[str, Any]]:
     if not all(isinstance(c, str) for c in controllers):  # Python controllers (docs/own-controller.md)
-        from .python_controllers import fly_mixed
-
         return fly_mixed(scenarios, controllers, every, workers, pool)
     jobs = [(flight_config(s), gains_config(s.gains), c) for s, c in zip(scenarios, controllers, strict=True)]
     return _core.simulate_batch(jobs, every, workers)
@@ -205,7 +209,7 @@ def _progress_bar(total: int, enabled: bool | None):
         enabled = total >= 200
     if not enabled:
         return None
-    from tqdm import tqdm
+    from tqdm import tqdm  # a bar's worth of import time, paid by the sweeps that show one
 
     return tqdm(total=total, unit="flight", desc="quadctl", smoothing=0.1)
 
@@ -213,15 +217,11 @@ def _progress_bar(total: int, enabled: bool | None):
 def _label(controller: Any) -> str:
     if isinstance(controller, str):
         return controller
-    from .python_controllers import controller_label
-
     return controller_label(controller)
 
 
 def _check_controllers(controller: Any, n: int) -> list[Any]:
     """One checked controller per flight: built-in names, Python controllers or factories."""
-    from .python_controllers import check_any_controller, is_python_controller
-
     if isinstance(controller, str) or is_python_controller(controller):
         return [check_any_controller(controller)] * n
     controllers = [check_any_controller(c) for c in controller]
@@ -233,11 +233,7 @@ def _check_controllers(controller: Any, n: int) -> list[Any]:
 def _pool(controllers: Sequence[Any], workers: int, flights: int) -> Any:
     """Worker processes for the Python controllers among ``controllers`` (a null context without)."""
     if all(isinstance(c, str) for c in controllers):
-        import contextlib
-
         return contextlib.nullcontext()
-    from .python_controllers import python_pool
-
     return python_pool(controllers, workers, flights)
 
 
@@ -348,8 +344,6 @@ def _apply(s: Scenario, name: str, value: float) -> Scenario:
 
     An unknown name raises :class:`ParameterError`; a value the scenario rejects
     :class:`InvalidDraw` (a subclass)."""
-    from .result import STATE_LABELS
-
     head, _, rest = name.partition(".")
     if head in ("params", "gains") and rest:
         fields = {f.name for f in dataclasses.fields(getattr(s, head))}
@@ -484,8 +478,6 @@ def _write_atomically(path: Path, text: str) -> None:
 
 
 def _save_chunk(out_dir: Path, start: int, rows: list[dict[str, Any]]) -> None:
-    from .io import jsonable
-
     _write_atomically(_chunk_file(out_dir, start), json.dumps(jsonable(_encode_inf(rows))))
 
 
@@ -520,8 +512,6 @@ def _describe_spec(spec: Any) -> Any:
 def _manifest(
     scenario: Scenario, vary: Mapping[str, Any], seed: int, controller: Any, chunk_size: int, record: str | int
 ) -> dict[str, Any]:
-    from .python_controllers import describe_controller
-
     doc = {
         "quadctl_version": _core.__version__,
         "scenario_sha256": scenario_hash(scenario),
@@ -605,8 +595,6 @@ def monte_carlo(
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ParameterError(f"n must be an integer >= 1, got {n!r}")
     vary = dict(vary or {})
-    from .python_controllers import check_any_controller
-
     controller = check_any_controller(controller)
     every = record_every(record)
     _check_run(0, seed)

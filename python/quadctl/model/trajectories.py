@@ -12,15 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _core
-from ._bridge import trajectory_config
-from .errors import ParameterError
+from .. import _core
+from ..errors import ParameterError
+from .config import trajectory_config
 from .scenario import Harmonic, Scenario, Waypoints
 
-__all__ = ["sample_reference", "setpoint", "SETPOINT_LABELS"]
-
-SETPOINT_LABELS = ("x_r", "y_r", "z_r", "xd_r", "yd_r", "zd_r", "xdd_r", "ydd_r", "zdd_r", "psi_r", "psid_r", "psidd_r")
-"""The components of a setpoint, in order (the names the controller's errors use)."""
+__all__ = ["sample_reference", "setpoint"]
 
 
 def sample_reference(trajectory: Harmonic | Waypoints, t: float | np.ndarray) -> np.ndarray:
@@ -41,10 +38,8 @@ def setpoint(source: object, t: float | np.ndarray) -> np.ndarray:
     ``Waypoints``), a :class:`~quadctl.Scenario` (its trajectory) or a
     :class:`~quadctl.SimResult` (its scenario's trajectory; for row ``k`` of a result use
     ``result.setpoint(k)``). Shapes as for :func:`sample_reference`."""
-    from .result import SimResult
-
-    if isinstance(source, SimResult):
-        source = source.scenario
+    if not isinstance(source, Scenario) and isinstance(getattr(source, "scenario", None), Scenario):
+        source = source.scenario  # a SimResult
     if isinstance(source, Scenario):
         source = source.trajectory
     if not isinstance(source, (Harmonic, Waypoints)):

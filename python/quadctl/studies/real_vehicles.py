@@ -16,10 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis import plot
+from ..flights.result import SimResult
+from ..flights.simulate import simulate
+from ..io.scenario_files import builtin_scenario
+from ..model.labels import CONTROLLERS
 from .reproduce import update_doc
-from .result import SimResult
-from .scenario_files import builtin_scenario
-from .simulate import CONTROLLERS, simulate
 
 __all__ = ["SCENARIOS", "SOAK", "fly_all", "report_markdown", "write_report"]
 
@@ -118,8 +120,6 @@ def report_markdown(flights: dict[str, list[SimResult]], figure_dir: str = "figu
 def write_report(out: Path, doc: Path | None = None, progress: bool = True) -> Path:
     """Fly everything; write ``out/report.md`` and ``out/figures/*.png``; with ``doc``, refresh
     its generated block (between ``<!-- report:begin -->`` and ``<!-- report:end -->``)."""
-    from . import plot
-
     t0 = time.perf_counter()
     out = Path(out)
     figures = out / "figures"

@@ -26,8 +26,15 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from . import _core
-from .errors import ParameterError
+import numpy as np
+
+try:
+    import resource
+except ImportError:  # pragma: no cover - not POSIX
+    resource = None  # type: ignore[assignment]
+
+from .. import _core
+from ..errors import ParameterError
 
 __all__ = [
     "STATE_BYTES_PER_SAMPLE",
@@ -36,6 +43,7 @@ __all__ = [
     "available_memory",
     "check_recording",
     "format_bytes",
+    "record_every",
 ]
 
 STATE_BYTES_PER_SAMPLE: int = _core.BYTES_PER_SAMPLE
@@ -46,9 +54,19 @@ diagnostics, rotor commands and speeds): 417, the core's ``TrajectoryRecorder::B
 def bytes_per_flight(scenario, record: str | int = "full") -> int:
     """Memory the arrays of one flight of ``scenario`` take with recording mode ``record``
     (the metrics row adds about 1 kB in every mode)."""
-    from .simulate import record_every
-
     return recorded_bytes(scenario.steps, record_every(record))
+
+
+def record_every(record: object) -> int | None:
+    """Decimation of a ``record=`` argument: ``"full"`` is 1, an integer ``k >= 1`` keeps every
+    k-th sample, ``"metrics"`` (``None``) keeps no samples at all, only the metrics."""
+    if record == "full":
+        return 1
+    if record == "metrics":
+        return None
+    if isinstance(record, (int, np.integer)) and not isinstance(record, bool) and record >= 1:
+        return int(record)
+    raise ParameterError(f"record must be 'full', 'metrics' or an integer >= 1, got {record!r}")
 
 
 def recorded_bytes(steps: int, every: int | None) -> int:
@@ -81,9 +99,7 @@ def _meminfo_available(proc: Path) -> int | None:
 
 
 def _rlimit_headroom(proc: Path) -> int | None:
-    try:
-        import resource
-    except ImportError:  # pragma: no cover - not POSIX
+    if resource is None:  # pragma: no cover - not POSIX
         return None
     soft, _ = resource.getrlimit(resource.RLIMIT_AS)
     if soft == resource.RLIM_INFINITY or soft < 0:
@@ -207,9 +223,7 @@ _recent: tuple[Callable[[], tuple[int | None, str]], int, float, int] | None = N
 
 
 def _address_space_limit() -> int:
-    try:
-        import resource
-    except ImportError:  # pragma: no cover - not POSIX
+    if resource is None:  # pragma: no cover - not POSIX
         return -1
     return resource.getrlimit(resource.RLIMIT_AS)[0]
 

@@ -4,7 +4,7 @@
 ``quadctl/scenarios/*.toml`` (package data, read with :mod:`importlib.resources`; the build
 includes every ``.toml`` file of that folder), :func:`builtin_scenarios` lists those with a
 one-line description. :func:`parse_scenario` reads TOML text and :func:`scenario_to_toml`
-writes a :class:`~quadctl.scenario.Scenario` back as TOML that loads to an equal scenario.
+writes a :class:`~quadctl.Scenario` back as TOML that loads to an equal scenario.
 
 The format is described key by key in ``docs/scenarios.md``. Reading is strict: an unknown key
 at any level, a missing required value, a value of the wrong type (a string or a bool where a
@@ -12,9 +12,9 @@ number goes) or an impossible value raises :class:`~quadctl.errors.ScenarioError
 file and the dotted key, e.g.
 ``paper-4.1.toml: disturbances.x.onset = 50 must be at most the duration (40 s), got 50.0``.
 This module checks only the file's structure (types, unknown keys, required keys). Ranges are
-checked once, by the dataclasses (:class:`~quadctl.params.QuadParams`,
-:class:`~quadctl.params.Gains`, :mod:`quadctl.scenario`) and, for the rules across fields, by
-the Rust core that :class:`~quadctl.scenario.Scenario` asks; their
+checked once, by the dataclasses (:class:`~quadctl.QuadParams`,
+:class:`~quadctl.Gains`, :mod:`quadctl.scenario`) and, for the rules across fields, by
+the Rust core that :class:`~quadctl.Scenario` asks; their
 :class:`~quadctl.errors.ParameterError` names the field, which is reported here as the key in
 the file that the value came from.
 """
@@ -22,16 +22,17 @@ the file that the value came from.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import os
 from collections.abc import Callable, Sequence
+from importlib import resources
 from typing import Any, NoReturn
 
-from .errors import ParameterError, ScenarioError
-from .params import Gains, QuadParams
-from .result import STATE_LABELS
-from .scenario import (
-    CHANNELS,
+from ..errors import ParameterError, ScenarioError
+from ..model.labels import CHANNELS, STATE_LABELS
+from ..model.params import Gains, QuadParams
+from ..model.scenario import (
     Axis,
     Disturbances,
     Harmonic,
@@ -41,7 +42,7 @@ from .scenario import (
     Waypoints,
     Wind,
 )
-from .vehicles import Actuators, vehicle, vehicles
+from ..model.vehicles import Actuators, vehicle, vehicles
 
 try:
     import tomllib
@@ -494,16 +495,12 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
 
 
 def _close_match(word: str, candidates: Sequence[str]) -> list[str]:
-    """The closest candidate for a misspelt name (``difflib``, imported on this error path only)."""
-    import difflib
-
+    """The closest candidate for a misspelt name."""
     return difflib.get_close_matches(word, candidates, n=1)
 
 
 def _builtin_files() -> dict[str, Any]:
-    from importlib import resources
-
-    folder = resources.files(__package__).joinpath(_PACKAGE_DATA_DIR)
+    folder = resources.files("quadctl").joinpath(_PACKAGE_DATA_DIR)
     return {
         entry.name[: -len(".toml")]: entry
         for entry in sorted(folder.iterdir(), key=lambda e: e.name)

@@ -14,10 +14,13 @@ import math
 from dataclasses import dataclass, field
 from typing import Union
 
-from . import _core
-from .errors import ParameterError
+from .. import _core
+from ..errors import ParameterError
+from .config import flight_config
+from .labels import CHANNELS
 from .params import Gains, QuadParams, check_finite, check_positive
 from .vehicles import Actuators, Vehicle
+from .vehicles import vehicle as preset
 
 __all__ = [
     "Axis",
@@ -29,12 +32,8 @@ __all__ = [
     "Wind",
     "Sensors",
     "Scenario",
-    "CHANNELS",
     "control_periods",
 ]
-
-CHANNELS = ("x", "y", "z", "phi", "theta", "psi")
-"""The six disturbance/noise channels: forces on x, y, z (N), torques on phi, theta, psi (N m)."""
 
 
 def control_periods(duration: float, rate_hz: float) -> int:
@@ -310,8 +309,6 @@ class Scenario:
         flight envelope, motor lag against the RK4 sub-step) are the core's
         (``Flight::validate``): one check for every backend, its field reported under
         ``Scenario.``."""
-        from ._bridge import flight_config
-
         try:
             _core.validate_flight(flight_config(self))
         except ParameterError as exc:
@@ -342,8 +339,6 @@ class Scenario:
         and ``vehicle_name`` together.
         """
         if "vehicle" in changes:
-            from .vehicles import vehicle as preset
-
             v = preset(changes.pop("vehicle"))  # type: ignore[arg-type]
             changes.setdefault("params", v.params)
             changes.setdefault("actuators", v.actuators)

@@ -10,8 +10,11 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ParameterError
-from .scenario_files import resolve_scenario
+from ..analysis import plot
+from ..errors import ParameterError
+from ..flights.python_controllers import controller_label, load_controller
+from ..io.scenario_files import resolve_scenario
+from ..studies import batch
 
 __all__ = ["parse_vary", "run_sweep", "SUMMARY_METRICS"]
 
@@ -50,8 +53,6 @@ def _summary(table: dict[str, np.ndarray], key: str) -> str:
 def run_sweep(args: argparse.Namespace) -> int:
     """The ``quadctl sweep`` command; after Ctrl-C it prints one line and returns 130, the
     finished chunks staying on disk for the same command to resume."""
-    from . import batch, plot
-
     scenario = resolve_scenario(args.scenario)
     vary = parse_vary(args.vary)
     out = Path(args.out)
@@ -60,8 +61,6 @@ def run_sweep(args: argparse.Namespace) -> int:
     for name in args.controller or ["rbfnn-intsmc"]:
         controller: object = name
         if ":" in name:  # your own controller, module:Class (docs/own-controller.md)
-            from .python_controllers import controller_label, load_controller
-
             controller = load_controller(name)
             name = controller_label(controller)
         chunks = out / "chunks" / name

@@ -1,28 +1,28 @@
 """Translate the Python description of a flight into the configuration dictionaries that the
-Rust core reads (``rust/quadctl-py/src/convert.rs``)."""
+Rust core reads (``rust/quadctl-py/src/convert.rs``).
+
+It reads the objects' attributes and imports none of their modules, so that every module of the
+model (parameters, vehicles, scenarios, trajectories) can hand itself to the core through it."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from .params import Gains, QuadParams
-from .scenario import Harmonic, Scenario, Waypoints
-
 __all__ = ["flight_config", "gains_config", "params_config"]
 
 
-def params_config(params: QuadParams) -> dict[str, float]:
+def params_config(params: Any) -> dict[str, float]:
     return params.as_dict()
 
 
-def gains_config(gains: Gains) -> dict[str, Any]:
+def gains_config(gains: Any) -> dict[str, Any]:
     out = gains.as_dict()
     out["centers"] = list(gains.centers)
     return out
 
 
-def trajectory_config(tr: Harmonic | Waypoints) -> dict[str, Any]:
-    if isinstance(tr, Harmonic):
+def trajectory_config(tr: Any) -> dict[str, Any]:
+    if tr.kind == "harmonic":
         return {
             "kind": "harmonic",
             "omega": tr.omega,
@@ -34,7 +34,7 @@ def trajectory_config(tr: Harmonic | Waypoints) -> dict[str, Any]:
     return {"kind": "waypoints", "points": [list(p) for p in tr.points], "durations": list(tr.durations)}
 
 
-def flight_config(s: Scenario) -> dict[str, Any]:
+def flight_config(s: Any) -> dict[str, Any]:
     """The ``flight`` dictionary of ``_core.simulate`` for scenario ``s``."""
     return {
         "params": params_config(s.params),
@@ -55,13 +55,13 @@ def flight_config(s: Scenario) -> dict[str, Any]:
     }
 
 
-def _wind_config(s: Scenario) -> dict[str, Any]:
+def _wind_config(s: Any) -> dict[str, Any]:
     w = s.wind
     assert w is not None
     return {"mean": list(w.mean), "gust_sd": list(w.gust_sd), "gust_time": w.gust_time, "seed": w.seed}
 
 
-def _sensors_config(s: Scenario) -> dict[str, Any]:
+def _sensors_config(s: Any) -> dict[str, Any]:
     m = s.sensors
     assert m is not None
     return {"noise_sd": None if m.noise_sd is None else list(m.noise_sd), "seed": m.seed, "delay": m.delay}
