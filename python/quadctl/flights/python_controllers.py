@@ -33,13 +33,11 @@ after every update), and otherwise the attitude that flies the setpoint exactly:
 
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
 import copy
 import importlib
 import inspect
 import math
-import multiprocessing
 import os
 import pickle
 import sys
@@ -56,6 +54,7 @@ from ..model.labels import check_controller
 from ..model.scenario import Scenario
 from .memory import check_recording, record_every, recorded_bytes
 from .result import SimResult, result_from_core
+from .worker_pool import FlightPool
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -249,11 +248,27 @@ def fly_python(jobs: Sequence[tuple[Scenario, object]], every: int | None) -> li
     return out
 
 
+def _fly_one(job: tuple[Scenario, object, int | None]) -> dict[str, Any]:
+    """One job of :func:`fly_python`, for a worker process of :func:`python_pool`."""
+    scenario, controller, every = job
+    return fly_python([(scenario, controller)], every)[0]
+
+
+def _worker_died(job: tuple[Scenario, object, int | None], why: str) -> dict[str, Any]:
+    """The row of a flight whose worker process died under it (the others fly on)."""
+    scenario, controller, _ = job
+    return _failed_row(
+        f"{controller_label(controller)} on {scenario.name!r}: {why}; its own code ended the process "
+        "(os._exit, a crash in an extension, the kernel's out-of-memory killer), so the flight has no data"
+    )
+
+
 @contextlib.contextmanager
-def python_pool(controllers: Sequence[object], workers: int, flights: int) -> Iterator[Any]:
-    """A process pool for the Python controllers among ``controllers`` (None when there are none,
-    or one worker would do): ``min(workers, flights)`` processes, started with ``spawn`` so that
-    every platform behaves alike. Each controller or factory must pickle."""
+def python_pool(controllers: Sequence[object], workers: int, flights: int) -> Iterator[FlightPool | None]:
+    """Worker processes for the Python controllers among ``controllers`` (None when there are
+    none, or one worker would do): ``min(workers, flights)`` of them
+    (:class:`~quadctl.flights.worker_pool.FlightPool`: a worker that dies takes only the flight
+    it held). Each controller or factory must pickle."""
     python = [c for c in controllers if not isinstance(c, str)]
     if not python or workers <= 1 or flights <= 1:
         yield None
@@ -268,13 +283,8 @@ def python_pool(controllers: Sequence[object], workers: int, flights: int) -> It
                 "define it at module level in an importable module, or pass workers=1"
             ) from None
 
-    pool = concurrent.futures.ProcessPoolExecutor(
-        max_workers=min(workers, flights), mp_context=multiprocessing.get_context("spawn")
-    )
-    try:
+    with FlightPool(min(workers, flights), _fly_one, _worker_died) as pool:
         yield pool
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def fly_mixed(
@@ -282,10 +292,10 @@ def fly_mixed(
     controllers: Sequence[object],
     every: int | None,
     workers: int,
-    pool: concurrent.futures.Executor | None = None,
+    pool: FlightPool | None = None,
 ) -> list[dict[str, Any]]:
     """Raw outputs of flights with built-in names (one core batch on ``workers`` threads) and
-    Python controllers (on ``pool``'s processes in contiguous slices, or here without a pool),
+    Python controllers (one flight at a time on each of ``pool``'s processes, or here without a pool),
     in the order given. Every flight is independent, so the results are bit-identical however
     they are split."""
     out: list[dict[str, Any] | None] = [None] * len(scenarios)
@@ -300,19 +310,10 @@ def fly_mixed(
         if pool is None:
             raws = fly_python(jobs, every)
         else:
-            parts = _slices(len(jobs), workers)
-            futures = [pool.submit(fly_python, jobs[a:b], every) for a, b in parts]
-            raws = [raw for f in futures for raw in f.result()]
+            raws = pool.map([(scenario, controller, every) for scenario, controller in jobs])
         for i, raw in zip(python, raws, strict=True):
             out[i] = raw
     return out  # type: ignore[return-value]
-
-
-def _slices(n: int, parts: int) -> list[tuple[int, int]]:
-    """``n`` items in ``parts`` contiguous slices of near-equal size."""
-    parts = max(1, min(parts, n))
-    bounds = [round(i * n / parts) for i in range(parts + 1)]
-    return [(a, b) for a, b in zip(bounds, bounds[1:], strict=False) if b > a]
 
 
 def load_controller(spec: str) -> object:
