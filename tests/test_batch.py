@@ -10,6 +10,7 @@ import pytest
 
 import quadctl
 from quadctl import batch
+from quadctl.studies.sweep_folder import settings_hash
 
 BASE = quadctl.scenario("paper-4.1").replace(
     duration=6.0, disturbances=quadctl.Disturbances(magnitude=(5.0, 0, 0, 0, 0, 0), onset=(3.0, 0, 0, 0, 0, 0))
@@ -241,7 +242,9 @@ def test_a_sweep_folder_knows_what_it_holds(tmp_path):
     import json
 
     first = batch.monte_carlo(BASE, 4, vary=VARY, seed=1, chunk_size=3, out_dir=tmp_path)
-    manifest = json.loads((tmp_path / batch.MANIFEST).read_text())
+    doc = json.loads((tmp_path / batch.MANIFEST).read_text())
+    manifest = doc["settings"]
+    assert doc["sweep"] == settings_hash(manifest)
     assert manifest["seed"] == 1 and manifest["chunk_size"] == 3 and manifest["controller"] == "rbfnn-intsmc"
     assert manifest["vary"] == {"disturbances.onset.x": ["uniform", 1.0, 5.0], "params.m": ["uniform", 0.6, 0.9]}
     assert manifest["scenario_sha256"] == batch.scenario_hash(BASE) and manifest["record"] == "metrics"

@@ -91,7 +91,7 @@ def test_ctrl_c_stops_a_sweep_and_keeps_its_finished_chunks(tmp_path):
     assert [c.stat().st_mtime_ns for c in chunks] == stamps
     fresh = batch.monte_carlo(s, 32, vary=VARY, seed=1, workers=2, chunk_size=16)
     np.testing.assert_array_equal(resumed.table["pos_rms_total"][:32], fresh.table["pos_rms_total"])
-    assert len(json.loads(chunks[0].read_text())) == 16
+    assert len(json.loads(chunks[0].read_text())["rows"]) == 16
 
 
 def test_ctrl_c_stops_one_long_flight():

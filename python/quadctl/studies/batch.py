@@ -40,10 +40,10 @@ from ..flights.python_controllers import (
     python_pool,
 )
 from ..flights.result import SimResult, require_pandas, result_from_core
-from ..io.results import jsonable
 from ..model.config import flight_config, gains_config
 from ..model.labels import CHANNELS, STATE_LABELS
 from ..model.scenario import Scenario
+from .sweep_folder import MANIFEST, SweepFolder
 
 __all__ = [
     "BatchResult",
@@ -58,8 +58,6 @@ __all__ = [
     "MANIFEST",
 ]
 
-MANIFEST = "manifest.json"
-"""The file in a sweep's ``out_dir`` that says which settings its chunks were flown with."""
 
 
 class InvalidDraw(ParameterError):
@@ -467,29 +465,6 @@ def _mc_chunk(
     return rows, raws  # type: ignore[return-value]
 
 
-def _chunk_file(out_dir: Path, start: int) -> Path:
-    return out_dir / f"chunk_{start:08d}.json"
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)  # atomic: the file is complete or absent
-
-
-def _save_chunk(out_dir: Path, start: int, rows: list[dict[str, Any]]) -> None:
-    _write_atomically(_chunk_file(out_dir, start), json.dumps(jsonable(_encode_inf(rows))))
-
-
-def _encode_inf(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [{k: ("inf" if isinstance(v, float) and v == math.inf else v) for k, v in r.items()} for r in rows]
-
-
-def _load_chunk(path: Path) -> list[dict[str, Any]]:
-    rows = json.loads(path.read_text())
-    return [{k: (math.inf if v == "inf" else (math.nan if v is None else v)) for k, v in r.items()} for r in rows]
-
-
 def scenario_hash(scenario: Scenario) -> str:
     """SHA-256 of what the core flies for ``scenario`` (its flight and gains configuration as
     canonical JSON; the name and description do not count)."""
@@ -522,36 +497,6 @@ def _manifest(
         "record": record if isinstance(record, str) else int(record),
     }
     return json.loads(json.dumps(doc))  # the form it has once read back
-
-
-_MANIFEST_KEYS = ("quadctl_version", "scenario_sha256", "vary", "seed", "controller", "chunk_size", "record")
-
-
-def _open_sweep_folder(out: Path, manifest: dict[str, Any]) -> None:
-    """Create ``out`` with its manifest, or check that the manifest there matches this call."""
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / MANIFEST
-    if not path.exists():
-        if any(out.glob("chunk_*.json")):
-            raise ParameterError(
-                f"{out} holds chunk files but no {MANIFEST}, so what they were flown with is unknown; "
-                "use an empty out_dir (or remove the chunk files)"
-            )
-        _write_atomically(path, json.dumps(manifest, indent=2) + "\n")
-        return
-    try:
-        found = json.loads(path.read_text())
-    except (OSError, ValueError) as e:
-        raise ParameterError(f"{path} cannot be read ({e}); use another out_dir") from None
-    differ = [k for k in _MANIFEST_KEYS if found.get(k) != manifest[k]]
-    if differ:
-        detail = "; ".join(f"{k} was {found.get(k)!r}, this call has {manifest[k]!r}" for k in differ)
-        what = ", ".join("the scenario" if k == "scenario_sha256" else k for k in differ)
-        verb = "differs" if len(differ) == 1 else "differ"
-        raise ParameterError(
-            f"{out} holds a sweep flown with other settings ({what} {verb}: {detail}); "
-            "resume with the same settings, or use another out_dir"
-        )
 
 
 def monte_carlo(
@@ -604,33 +549,51 @@ def monte_carlo(
     workers = _default_workers(workers)
     steps = scenario.steps
     check_recording(lambda k: int(n) * recorded_bytes(steps, k), every, f"monte_carlo of {int(n)} flights")
-    out = Path(out_dir) if out_dir is not None else None
-    if out is not None:
-        _open_sweep_folder(out, _manifest(scenario, vary, seed, controller, chunk_size, record))
-    starts = list(range(0, int(n), chunk_size))
+    if out_dir is not None and (not isinstance(out_dir, (str, os.PathLike)) or not os.fspath(out_dir)):
+        raise ParameterError(f"out_dir must name a folder (a non-empty path), got {out_dir!r}", "out_dir")
+    settings = _manifest(scenario, vary, seed, controller, chunk_size, record)
+    with contextlib.ExitStack() as stack:
+        folder = None if out_dir is None else stack.enter_context(SweepFolder(Path(out_dir), settings))
+        return _sweep(scenario, int(n), vary, seed, workers, executor, controller, every, folder, chunk_size, progress)
+
+
+def _sweep(
+    scenario: Scenario,
+    n: int,
+    vary: dict[str, Any],
+    seed: int,
+    workers: int,
+    executor: concurrent.futures.Executor | None,
+    controller: Any,
+    every: int | None,
+    folder: SweepFolder | None,
+    chunk_size: int,
+    progress: bool | None,
+) -> BatchResult:
+    """:func:`monte_carlo` once its arguments are checked and its folder (if any) is held."""
+    starts = list(range(0, n, chunk_size))
 
     def indices(start: int) -> list[int]:
-        return list(range(start, min(start + chunk_size, int(n))))
+        return list(range(start, min(start + chunk_size, n)))
 
     chunk_rows: dict[int, list[dict[str, Any]]] = {}
     chunk_results: dict[int, list[SimResult]] = {}
     todo = []
     for start in starts:
-        path = _chunk_file(out, start) if out is not None else None
-        rows = _load_chunk(path) if path is not None and path.exists() else None
+        rows = folder.load_chunk(start) if folder is not None else None
         # The last chunk of a shorter sweep holds fewer runs: fly it again, complete.
         if rows is not None and [int(r["index"]) for r in rows] == indices(start):
             chunk_rows[start] = rows
         else:
             todo.append(start)
-    bar = _progress_bar(int(n), progress)
+    bar = _progress_bar(n, progress)
     if bar is not None:
         bar.update(sum(len(r) for r in chunk_rows.values()))
 
     def finished(start: int, rows: list[dict[str, Any]], raws: list[dict[str, Any]]) -> None:
         chunk_rows[start] = rows
-        if out is not None:
-            _save_chunk(out, start, rows)
+        if folder is not None:
+            folder.save_chunk(start, rows)
         if every is not None:
             chunk_results[start] = [
                 _result(_run_or_base(scenario, i, vary, seed), controller, raw)
@@ -641,7 +604,7 @@ def monte_carlo(
 
     try:
         if executor is None:
-            with _pool([controller], workers, int(n)) as pool:
+            with _pool([controller], workers, n) as pool:
                 for start in todo:
                     finished(start, *_mc_chunk(scenario, vary, seed, indices(start), controller, every, workers, pool))
         else:
