@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..flights.result import SimResult
-from ..model.labels import CHANNELS
+from ..model.labels import CHANNELS, file_stem
 from ..model.scenario import Scenario
 from ..reference.metrics import METRIC_UNITS
 
@@ -413,16 +413,19 @@ def save_figures(
 ) -> list[Path]:
     """Write the five result figures of :data:`FIGURES` as PNG files ``<prefix>_<figure>.png``
     in ``out_dir`` (created if needed) and return their paths. ``prefix`` defaults to the first
-    result's scenario name. The figures are closed after saving."""
+    result's scenario name; either is made a safe file-name stem
+    (:func:`~quadctl.model.labels.file_stem`), so that no name writes outside ``out_dir``. The
+    figures are closed after saving."""
     rs = _as_list(results)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if prefix is None:
         prefix = rs[0].scenario.name
+    stem = file_stem(prefix) if prefix else ""
     paths = []
     for name, make in FIGURES.items():
         fig = make(rs)
-        path = out / (f"{prefix}_{name}.png" if prefix else f"{name}.png")
+        path = out / (f"{stem}_{name}.png" if stem else f"{name}.png")
         try:
             fig.savefig(path, dpi=dpi)
         finally:
@@ -449,7 +452,8 @@ def error_distributions(
         for label in labels:
             table = batches[label].table  # type: ignore[attr-defined]
             ok = table["status"] == "completed"
-            values = np.asarray(table[key][ok], dtype=float)
+            # A batch in which no flight got as far as metrics (every run refused) has no column.
+            values = np.asarray(table[key][ok], dtype=float) if key in table else np.empty(0)
             data.append(values[np.isfinite(values)])
             ticks.append(f"{label}\n({int((~ok).sum())} failed)" if (~ok).any() else label)
         ax.boxplot(data, showfliers=True)

@@ -19,7 +19,7 @@ from ..flights.python_controllers import load_controller
 from ..flights.simulate import BACKENDS, simulate
 from ..io.results import save_arrays, save_csv, save_metrics
 from ..io.scenario_files import builtin_scenarios, resolve_scenario
-from ..model.labels import CONTROLLERS
+from ..model.labels import CONTROLLERS, file_stem
 from ..studies.real_vehicles import write_report
 from ..studies.reproduce import reproduce
 from .sweep import run_sweep
@@ -34,21 +34,23 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = resolve_scenario(args.scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    results = []
+    results, written = [], []
     for name in args.controller:
         controller = _controller(name)
         r = simulate(scenario, controller=controller, backend=args.backend)
-        stem = f"{scenario.name}_{r.controller}"
-        save_arrays(r, out / f"{stem}.npz")
-        save_metrics(r, out / f"{stem}.json")
+        stem = file_stem(f"{scenario.name}_{r.controller}")
+        written.append(save_arrays(r, out / f"{stem}.npz"))
+        written.append(save_metrics(r, out / f"{stem}.json"))
         if args.csv:
-            save_csv(r, out / f"{stem}.csv")
+            written.append(save_csv(r, out / f"{stem}.csv"))
         if not r.completed:
             print(f"{r.controller}: {r.status} - {r.message}", file=sys.stderr)
         results.append(r)
-    figures = plot.save_figures(results, out, prefix=f"{scenario.name}")
+    written += plot.save_figures(results, out, prefix=scenario.name)
     print(metrics_table(results))
-    print(f"\nwrote {(3 if args.csv else 2) * len(results)} data files and {len(figures)} figures to {out}")
+    print(f"\nwrote {len(written)} files:")
+    for path in written:
+        print(f"  {path}")
     return 0
 
 

@@ -14,6 +14,7 @@ from ..analysis import plot
 from ..errors import ParameterError
 from ..flights.python_controllers import controller_label, load_controller
 from ..io.scenario_files import resolve_scenario
+from ..model.labels import file_stem
 from ..studies import batch
 
 __all__ = ["parse_vary", "run_sweep", "SUMMARY_METRICS"]
@@ -43,6 +44,8 @@ def parse_vary(items: list[str]) -> dict[str, Any]:
 
 
 def _summary(table: dict[str, np.ndarray], key: str) -> str:
+    if key not in table:  # no flight got as far as metrics (every run refused)
+        return f"{key:34s} (no completed flight)"
     v = table[key][table["status"] == "completed"]
     if len(v) == 0:
         return f"{key:34s} (no completed flight)"
@@ -57,13 +60,13 @@ def run_sweep(args: argparse.Namespace) -> int:
     vary = parse_vary(args.vary)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    results = {}
+    results, written = {}, []
     for name in args.controller or ["rbfnn-intsmc"]:
         controller: object = name
         if ":" in name:  # your own controller, module:Class (docs/own-controller.md)
             controller = load_controller(name)
             name = controller_label(controller)
-        chunks = out / "chunks" / name
+        chunks = out / "chunks" / file_stem(name)
         try:
             r = batch.monte_carlo(
                 scenario,
@@ -83,7 +86,8 @@ def run_sweep(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 128 + signal.SIGINT  # what a shell reports after Ctrl-C
-        r.to_csv(out / f"{scenario.name}_{name}.csv")
+        table = r.to_csv(out / f"{file_stem(f'{scenario.name}_{name}')}.csv")
+        written.append(table)
         results[name] = r
         failed = len(r.failed)
         print(f"\n{name}: {len(r)} flights, {failed} did not complete")
@@ -93,8 +97,11 @@ def run_sweep(args: argparse.Namespace) -> int:
             first = int(r.failed[0])
             print(f"  e.g. run {first}: {r.table['message'][first]}")
     fig = plot.error_distributions(results, SUMMARY_METRICS, title=f"{scenario.name}: {args.n} flights")
-    path = out / f"{scenario.name}_summary.png"
+    path = out / f"{file_stem(scenario.name)}_summary.png"
     fig.savefig(path, dpi=120)
     plot._pyplot().close(fig)
-    print(f"\nwrote the tables and {path}")
+    written.append(path)
+    print(f"\nwrote {len(written)} files (and the chunks under {out / 'chunks'}):")
+    for p in written:
+        print(f"  {p}")
     return 0

@@ -7,6 +7,9 @@ spells a component the same way everywhere.
 
 from __future__ import annotations
 
+import re
+import unicodedata
+
 from .. import _core
 from ..errors import ParameterError
 
@@ -18,6 +21,7 @@ __all__ = [
     "COMPONENT_LABELS",
     "CONTROLLERS",
     "check_controller",
+    "file_stem",
     "FLAG_PHI_CLAMP",
     "FLAG_THETA_CLAMP",
     "FLAG_THRUST_FLOOR",
@@ -59,6 +63,26 @@ def check_controller(controller: object) -> str:
     if controller not in CONTROLLERS:
         raise ParameterError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
     return str(controller)
+
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9._+-]+")
+_DOTS = re.compile(r"\.{2,}")
+_SEPARATORS = re.compile(r"[._]*_[._]*")
+MAX_STEM = 120
+"""Most characters of a file-name stem made from a name (file systems allow 255 bytes)."""
+
+
+def file_stem(name: object) -> str:
+    """``name`` (a scenario's or a controller's) as a file-name stem that stays inside any folder
+    it is joined to: letters, digits and ``. _ + -`` are kept (accents folded to ASCII), every run
+    of anything else (``/``, ``\\``, NUL, spaces, ``:``) becomes ``_``; leading dots and dashes
+    go, runs of dots and underscores fold (no hidden files, no ``..``, nothing read as an option), and the stem is at most
+    :data:`MAX_STEM` characters, never empty. A name is data from a scenario file someone else
+    may have written: it must not choose where files go."""
+    text = unicodedata.normalize("NFKD", str(name)).encode("ascii", "ignore").decode()
+    stem = _UNSAFE.sub("_", text)
+    stem = _SEPARATORS.sub("_", _DOTS.sub(".", stem)).strip("._-")
+    return stem[:MAX_STEM].rstrip("._-") or "unnamed"
 
 
 # The bits are the core's (quadctl_core::controller::FLAGS); the reference sets the same ones.
