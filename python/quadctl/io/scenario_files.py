@@ -177,7 +177,10 @@ class _Table:
     def _as_number(self, key: str, value: object) -> float:
         if not _is_number(value):
             self.fail(f"{key} = {_fmt(value)}", f"must be a number, got {_type_name(value)}")
-        out = float(value)  # type: ignore[arg-type]
+        try:
+            out = float(value)  # type: ignore[arg-type]
+        except OverflowError:  # an integer of hundreds of digits
+            self.fail(f"{key} = {_fmt(value)}", "is out of the range of a 64-bit float (about 1.8e308)")
         if not math.isfinite(out):
             self.fail(f"{key} = {_fmt(value)}", "must be finite")
         return out
@@ -188,6 +191,8 @@ class _Table:
             if isinstance(value, float):  # 2.0 is a float in TOML: show it as written
                 self.fail(f"{self.key(name)} = {value!r}", "must be an integer (no decimal point or exponent)")
             self.value_error(name, value, f"must be an integer, got {_type_name(value)}")
+        if not -(2**63) <= value < 2**64:
+            self.fail(f"{self.key(name)} = {_fmt(value)}", "is out of the range of a 64-bit integer")
         return value
 
     def boolean(self, name: str, default: object = _MISSING) -> bool:
@@ -462,12 +467,46 @@ def _read(data: dict[str, Any], source: str, default_name: str) -> Scenario:
     )
 
 
+MAX_FILE_BYTES = 1 << 20
+"""Largest scenario file read (1 MiB; the shipped ones are about 3 kB, and the most waypoints a
+trajectory takes fit in about 40 kB): a larger file is refused before it is parsed."""
+MAX_DEPTH = 8
+"""Deepest nesting of tables and arrays in a scenario file (the format needs 4)."""
+
+
+def _depth(value: object) -> int:
+    """How deep tables and arrays nest in ``value`` (a number or string: 0), without recursion,
+    so that a hostile file cannot exhaust the stack here."""
+    deepest, stack = 0, [(value, 0)]
+    while stack:
+        v, d = stack.pop()
+        deepest = max(deepest, d)
+        if deepest > MAX_DEPTH:
+            break
+        if isinstance(v, dict):
+            stack += [(x, d + 1) for x in v.values()]
+        elif isinstance(v, list):
+            stack += [(x, d + 1) for x in v]
+    return deepest
+
+
 def parse_scenario(text: str, source: str = "<string>", default_name: str = "scenario") -> Scenario:
-    """A :class:`Scenario` from TOML ``text``; ``source`` names it in error messages."""
+    """A :class:`Scenario` from TOML ``text``; ``source`` names it in error messages. Text over
+    :data:`MAX_FILE_BYTES` or nested deeper than :data:`MAX_DEPTH` is refused."""
+    if not isinstance(text, str):
+        raise ScenarioError(f"{source}: the scenario must be TOML text (str), got {type(text).__name__}")
+    if len(text) > MAX_FILE_BYTES:
+        raise ScenarioError(
+            f"{source}: {len(text):,} characters is too large for a scenario file (at most {MAX_FILE_BYTES:,} bytes)"
+        )
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: tables or arrays nest too deep (at most {MAX_DEPTH} levels)") from None
+    if _depth(data) > MAX_DEPTH:
+        raise ScenarioError(f"{source}: tables or arrays nest too deep (at most {MAX_DEPTH} levels)")
     return _read(data, source, default_name)
 
 
@@ -488,9 +527,11 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     source = os.fspath(path)
     try:
         with open(source, "rb") as fh:
-            raw = fh.read()
+            raw = fh.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
         raise ScenarioError(f"{source}: cannot read the scenario file: {exc.strerror or exc}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(f"{source}: too large for a scenario file (at most {MAX_FILE_BYTES:,} bytes)")
     return _parse_bytes(raw, source, os.path.basename(source).removesuffix(".toml"))
 
 

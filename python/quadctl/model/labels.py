@@ -75,9 +75,9 @@ MAX_STEM = 120
 def file_stem(name: object) -> str:
     """``name`` (a scenario's or a controller's) as a file-name stem that stays inside any folder
     it is joined to: letters, digits and ``. _ + -`` are kept (accents folded to ASCII), every run
-    of anything else (``/``, ``\\``, NUL, spaces, ``:``) becomes ``_``; leading dots and dashes
-    go, runs of dots and underscores fold (no hidden files, no ``..``, nothing read as an option), and the stem is at most
-    :data:`MAX_STEM` characters, never empty. A name is data from a scenario file someone else
+    of anything else (``/``, ``\\``, NUL, spaces, ``:``) becomes ``_``; runs of dots and
+    underscores fold, leading and trailing ones go (no hidden files, no ``..``, nothing read as
+    an option), and the stem is at most :data:`MAX_STEM` characters, never empty. A name is data from a scenario file someone else
     may have written: it must not choose where files go."""
     text = unicodedata.normalize("NFKD", str(name)).encode("ascii", "ignore").decode()
     stem = _UNSAFE.sub("_", text)
