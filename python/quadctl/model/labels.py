@@ -77,8 +77,8 @@ def file_stem(name: object) -> str:
     it is joined to: letters, digits and ``. _ + -`` are kept (accents folded to ASCII), every run
     of anything else (``/``, ``\\``, NUL, spaces, ``:``) becomes ``_``; runs of dots and
     underscores fold, leading and trailing ones go (no hidden files, no ``..``, nothing read as
-    an option), and the stem is at most :data:`MAX_STEM` characters, never empty. A name is data from a scenario file someone else
-    may have written: it must not choose where files go."""
+    an option), and the stem is at most :data:`MAX_STEM` characters, never empty. A name is data
+    from a scenario file someone else may have written: it must not choose where files go."""
     text = unicodedata.normalize("NFKD", str(name)).encode("ascii", "ignore").decode()
     stem = _UNSAFE.sub("_", text)
     stem = _SEPARATORS.sub("_", _DOTS.sub(".", stem)).strip("._-")
