@@ -120,11 +120,20 @@ class SimResult:
 
     def to_dataframe(self) -> Any:
         """A ``pandas.DataFrame`` with one row per sample and one column per component
-        (``t``, ``x`` ... ``psid``, ``x_r`` ... ``psid_r``, ``T`` ... ``tau3``, diagnostics); see
-        :mod:`quadctl.tables`. Needs pandas (``pip install "quadctl[pandas]"``)."""
+        (``t``, ``x`` ... ``psid``, ``x_r`` ... ``psid_r``, ``T`` ... ``tau3``, rotor arrays,
+        diagnostics) and the rest of the flight in ``attrs``; see :mod:`quadctl.tables`.
+        :meth:`from_dataframe` turns it back. Needs pandas (``pip install "quadctl[pandas]"``)."""
         from .tables import result_dataframe
 
         return result_dataframe(self)
+
+    @classmethod
+    def from_dataframe(cls, frame: Any) -> SimResult:
+        """The result a frame of :meth:`to_dataframe` holds, bit for bit
+        (:func:`quadctl.tables.result_from_dataframe`)."""
+        from .tables import result_from_dataframe
+
+        return result_from_dataframe(frame)
 
     def __repr__(self) -> str:
         return (
