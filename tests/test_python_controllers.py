@@ -345,7 +345,7 @@ def test_an_unpicklable_controller_needs_one_worker():
 
 
 def test_the_command_line_flies_module_colon_class(tmp_path, capsys, monkeypatch):
-    from quadctl.io.scenario_files import scenario_to_toml
+    from quadctl.model.scenario_files import scenario_to_toml
 
     (tmp_path / "short.toml").write_text(scenario_to_toml(short(duration=1.0).replace(name="short")))
     (tmp_path / "my_hover.py").write_text(
@@ -371,7 +371,7 @@ def test_the_command_line_flies_module_colon_class(tmp_path, capsys, monkeypatch
 
 
 def test_the_sweep_command_flies_a_python_controller_in_worker_processes(tmp_path, capsys):
-    from quadctl.io.scenario_files import scenario_to_toml
+    from quadctl.model.scenario_files import scenario_to_toml
 
     # 6 s: the summary plot needs the metrics after the 5 s transient.
     (tmp_path / "short.toml").write_text(scenario_to_toml(short(duration=6.0).replace(name="short")))

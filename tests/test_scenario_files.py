@@ -10,7 +10,7 @@ import pytest
 
 import quadctl
 from quadctl.errors import ParameterError, ScenarioError
-from quadctl.io.scenario_files import (
+from quadctl.model.scenario_files import (
     builtin_scenario,
     builtin_scenarios,
     load_scenario,

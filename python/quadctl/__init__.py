@@ -25,9 +25,6 @@ from ._core import __version__
 from .analysis import metrics, plot
 from .errors import InternalError, ParameterError, QuadctlError, ScenarioError
 from .flights import BACKENDS, Controller, ControllerOutputError, ControllerProtocol, SimResult, simulate
-from .io.scenario_files import builtin_scenario as scenario
-from .io.scenario_files import builtin_scenarios as scenarios
-from .io.scenario_files import load_scenario
 from .model import (
     CONTROLLERS,
     Actuators,
@@ -48,6 +45,9 @@ from .model import (
     vehicle,
     vehicles,
 )
+from .model.scenario_files import builtin_scenario as scenario
+from .model.scenario_files import builtin_scenarios as scenarios
+from .model.scenario_files import load_scenario
 from .studies import batch
 
 __all__ = [

@@ -18,8 +18,8 @@ from ..errors import QuadctlError
 from ..flights.python_controllers import load_controller
 from ..flights.simulate import BACKENDS, simulate
 from ..io.results import save_arrays, save_csv, save_metrics
-from ..io.scenario_files import builtin_scenarios, resolve_scenario
 from ..model.labels import CONTROLLERS, file_stem
+from ..model.scenario_files import builtin_scenarios, resolve_scenario
 from ..studies.real_vehicles import write_report
 from ..studies.reproduce import reproduce
 from .sweep import run_sweep

@@ -13,8 +13,8 @@ import numpy as np
 from ..analysis import plot
 from ..errors import ParameterError
 from ..flights.python_controllers import controller_label, load_controller
-from ..io.scenario_files import resolve_scenario
 from ..model.labels import file_stem
+from ..model.scenario_files import resolve_scenario
 from ..studies import batch
 
 __all__ = ["parse_vary", "run_sweep", "SUMMARY_METRICS"]

@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ..errors import InternalError
-from ..model.labels import COMPONENT_LABELS
 from ..model.scenario import Scenario
 from ..model.trajectories import sample_reference
+from .record import result_dataframe, result_from_dataframe
 
-__all__ = ["SimResult", "result_from_core", "result_from_raw", "decimate", "sample_columns", "require_pandas"]
+__all__ = ["SimResult", "result_from_core", "result_from_raw", "decimate"]
 
 
 @dataclass
@@ -90,20 +88,17 @@ class SimResult:
 
     def to_dataframe(self) -> Any:
         """A ``pandas.DataFrame`` with one row per sample and one column per component
-        (``t``, ``x`` ... ``psid``, ``x_r`` ... ``psid_r``, ``T`` ... ``tau3``, diagnostics); see
-        :func:`sample_columns`; ``attrs`` holds the scenario name, controller, backend, status,
-        ``t_end`` and message. Needs pandas (``pip install "quadctl[pandas]"``)."""
-        pd = require_pandas()
-        df = pd.DataFrame(sample_columns(self))
-        df.attrs.update(
-            scenario=self.scenario.name,
-            controller=self.controller,
-            backend=self.backend,
-            status=self.status,
-            t_end=self.t_end,
-            message=self.message,
-        )
-        return df
+        (``t``, ``x`` ... ``psid``, ``x_r`` ... ``psid_r``, ``T`` ... ``tau3``, rotor arrays,
+        diagnostics) and the rest of the flight in ``attrs``
+        (:func:`~quadctl.flights.record.result_dataframe`); :meth:`from_dataframe` turns it
+        back. Needs pandas (``pip install "quadctl[pandas]"``)."""
+        return result_dataframe(self)
+
+    @classmethod
+    def from_dataframe(cls, frame: Any) -> SimResult:
+        """The result a frame of :meth:`to_dataframe` holds, bit for bit
+        (:func:`~quadctl.flights.record.result_from_dataframe`)."""
+        return result_from_dataframe(cls, frame)
 
     def __repr__(self) -> str:
         return (
@@ -160,56 +155,3 @@ def decimate(raw: dict[str, Any], every: int | None) -> dict[str, Any]:
     if every is None:
         return dict(raw, **_empty_arrays())
     return {k: (v[::every] if k in _WIDTHS else v) for k, v in raw.items()}
-
-
-def _component_names(name: str, width: int) -> tuple[str, ...]:
-    labels = COMPONENT_LABELS.get(name)
-    if labels is not None and len(labels) == width:
-        return labels
-    return tuple(f"{name}_{i}" for i in range(width))
-
-
-def _add(columns: dict[str, np.ndarray], name: str, values: np.ndarray, n: int) -> None:
-    values = np.asarray(values)
-    if values.shape[:1] != (n,):
-        raise InternalError(f"array {name!r} has shape {values.shape}, expected {n} rows")
-    if values.ndim == 1:
-        pairs: list[tuple[str, np.ndarray]] = [(name, values)]
-    else:
-        flat = values.reshape(n, -1)
-        pairs = list(zip(_component_names(name, flat.shape[1]), flat.T, strict=True))
-    for column, v in pairs:
-        if column in columns:
-            raise InternalError(f"two arrays of the result give the column {column!r}")
-        columns[column] = v
-
-
-def sample_columns(result: SimResult) -> dict[str, np.ndarray]:
-    """The per-sample columns of ``result``, for CSV files and data frames: ``t``; every
-    per-sample array of the result (``state``, ``reference``, ``control`` and any other ``(n,
-    ...)`` array it carries), one column per component; then every diagnostic. A component is
-    named by :data:`~quadctl.model.labels.COMPONENT_LABELS` where the array has labels (``x`` ...
-    ``psid`` for ``state``, ``x_r`` ... ``psid_r`` for ``reference``, ``f_hat_x``, ...), else
-    ``<array>_<column index>``. Each column has length ``len(result.t)``; the of length ``len(result.t)``;
-    the values are those of the result's arrays (views where possible), not copies rounded."""
-    n = len(result.t)
-    columns: dict[str, np.ndarray] = {}
-    _add(columns, "t", result.t, n)
-    for f in dataclasses.fields(result):
-        value = getattr(result, f.name)
-        if f.name != "t" and isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == n:
-            _add(columns, f.name, value, n)
-    for name, value in result.diagnostics.items():
-        _add(columns, name, value, n)
-    return columns
-
-
-def require_pandas() -> Any:
-    """The ``pandas`` module, or an ImportError that says how to install it."""
-    try:
-        import pandas
-    except ImportError as e:
-        raise ImportError(
-            'to_dataframe() needs pandas, which quadctl does not install by default: pip install "quadctl[pandas]"'
-        ) from e
-    return pandas

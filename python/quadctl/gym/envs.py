@@ -21,10 +21,10 @@ from gymnasium.vector.utils import batch_space
 
 from .. import _core
 from ..errors import ParameterError
-from ..io.scenario_files import resolve_scenario
 from ..model.config import flight_config, gains_config
 from ..model.params import Gains
 from ..model.scenario import Axis, Harmonic, Scenario
+from ..model.scenario_files import resolve_scenario
 from ..model.vehicles import Vehicle
 from ..model.vehicles import vehicle as preset
 

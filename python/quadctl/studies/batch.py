@@ -39,7 +39,8 @@ from ..flights.python_controllers import (
     is_python_controller,
     python_pool,
 )
-from ..flights.result import SimResult, require_pandas, result_from_core
+from ..flights.record import require_pandas
+from ..flights.result import SimResult, result_from_core
 from ..model.config import flight_config, gains_config
 from ..model.labels import CHANNELS, STATE_LABELS
 from ..model.scenario import Scenario
@@ -57,7 +58,6 @@ __all__ = [
     "STATE_BYTES_PER_SAMPLE",
     "MANIFEST",
 ]
-
 
 
 class InvalidDraw(ParameterError):

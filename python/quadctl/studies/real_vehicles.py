@@ -19,8 +19,8 @@ import numpy as np
 from ..analysis import plot
 from ..flights.result import SimResult
 from ..flights.simulate import simulate
-from ..io.scenario_files import builtin_scenario
 from ..model.labels import CONTROLLERS
+from ..model.scenario_files import builtin_scenario
 from .reproduce import update_doc
 
 __all__ = ["SCENARIOS", "SOAK", "fly_all", "report_markdown", "write_report"]

@@ -21,7 +21,7 @@ from ..analysis import plot
 from ..flights.result import SimResult
 from ..flights.simulate import simulate
 from ..io.results import save_arrays, save_metrics
-from ..io.scenario_files import builtin_scenario
+from ..model.scenario_files import builtin_scenario
 
 __all__ = [
     "EXAMPLES",
