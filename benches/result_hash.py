@@ -3,7 +3,10 @@
 Seven scenarios (``paper-4.1``, ``-4.2``, ``-4.3``, ``crazyflie-helix``, ``hummingbird-wind``,
 ``crazyflie-payload`` and ``paper-4.1`` with disturbance noise) by the five controllers, each
 recorded in full and every third sample: every recorded array, the diagnostics, the metrics
-and the status go into the hash. Run it with two builds and compare the lines::
+and the status go into the hash. The real-vehicle scenarios fly with the paper's gains, asked
+for by name (``gains="paper"``): the flights the hash was first taken of, whose rotors saturate
+at once and whose divergence is a result like any other. Run it with two builds and compare the
+lines::
 
     python3 benches/result_hash.py     # 70 <hex digest>, about 2 s
 """
@@ -19,7 +22,7 @@ SCENARIOS = ["paper-4.1", "paper-4.2", "paper-4.3", "crazyflie-helix", "hummingb
 
 def main() -> None:
     h = hashlib.sha256()
-    scenarios = [quadctl.scenario(n) for n in SCENARIOS]
+    scenarios = [quadctl.scenario(n).replace(gains="paper") for n in SCENARIOS]
     noisy = quadctl.Noise(sd=(1.0, 0.5, 0.0, 0.1, 0.1, 0.02), seed=7)
     scenarios.append(quadctl.scenario("paper-4.1").replace(noise=noisy))
     n = 0

@@ -133,6 +133,22 @@ def test_c_loop_is_bit_identical_to_the_python_controller(built, controller, rat
     assert np.ptp(rows[:, STATE][:, 2]) > 0.25 and np.ptp(rows[:, OUT][:, 1]) > 1.0
 
 
+@pytest.mark.parametrize("controller", quadctl.CONTROLLERS)
+@pytest.mark.parametrize("scenario", ["crazyflie-helix", "hummingbird-helix"])
+def test_c_loop_on_a_vehicle_has_the_gains_of_a_scenario_naming_none(built, controller, scenario):
+    """``quadctl_controller_init_vehicle`` gives the gain rule's gains, the default of every
+    flight of a scenario on that vehicle (``Scenario.gains_for``): its outputs are bit for bit
+    those of a Python controller given the scenario's gains."""
+    s = quadctl.scenario(scenario)
+    rows = _run(built, controller, s.vehicle_name, str(s.rate_hz), "1")
+    ctrl = quadctl.Controller(controller, vehicle=s.vehicle_name, gains=s.gains_for(controller), rate_hz=s.rate_hz)
+    out = np.array([ctrl.update(row[T], row[STATE], row[REF]) for row in rows])
+    assert len(rows) == 500 and np.array_equal(_bits(out), _bits(rows[:, OUT]))
+    paper = quadctl.Controller(controller, vehicle=s.vehicle_name, gains=quadctl.Gains(), rate_hz=s.rate_hz)
+    if controller != "se3":  # the rule's gains are not the paper's: the comparison can tell
+        assert not np.array_equal(paper.update(rows[0, T], rows[0, STATE], rows[0, REF]), rows[0, OUT])
+
+
 def test_c_loop_flies_the_flight_of_quadctl_simulate(built):
     """The example's C plant and reference are the paper's model and Example 4.3's helix: its
     flight is the Rust core's to rounding (different sin/cos implementations)."""

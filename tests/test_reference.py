@@ -615,7 +615,7 @@ def test_recorded_flight_replays_step_by_step(example_41_flights):
     each recorded state to the next."""
     scenario, flights = example_41_flights
     result = flights["rbfnn-intsmc"]
-    ctrl = make_controller("rbfnn-intsmc", scenario.params, scenario.gains, scenario.rate_hz)
+    ctrl = make_controller("rbfnn-intsmc", scenario.params, scenario.gains_for("rbfnn-intsmc"), scenario.rate_hz)
     h = scenario.period
     for k in range(5100):  # across the x-force onset at t = 5 s
         t = k * h

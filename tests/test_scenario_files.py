@@ -236,7 +236,9 @@ z = { offset = 1.0 }
     assert s.description == ""
     assert (s.rate_hz, s.substeps, s.uncertainty, s.noise) == (1000.0, 1, True, None)
     assert s.disturbances == Disturbances()
-    assert s.params == QuadParams() and s.gains == Gains()
+    # No [gains]: the gain rule, which on the paper's vehicle is the paper's gains for every controller.
+    assert s.params == QuadParams() and s.gains == quadctl.GainRule()
+    assert all(s.gains_for(c) == Gains() for c in quadctl.CONTROLLERS)
 
 
 def test_noise_single_sd_applies_to_all_channels_and_seed_defaults_to_zero():

@@ -17,6 +17,7 @@ from . import batch, dynamics, metrics, plot
 from ._core import __version__
 from .controller import Controller
 from .errors import InternalError, ParameterError, QuadctlError, ScenarioError
+from .gain_rule import GainRule
 from .params import Gains, QuadParams
 from .python_controllers import ControllerOutputError, ControllerProtocol
 from .result import SimResult
@@ -38,6 +39,7 @@ __all__ = [
     "ControllerOutputError",
     "ControllerProtocol",
     "Disturbances",
+    "GainRule",
     "Gains",
     "Harmonic",
     "InternalError",

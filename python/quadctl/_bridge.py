@@ -8,7 +8,7 @@ from typing import Any
 from .params import Gains, QuadParams
 from .scenario import Harmonic, Scenario, Waypoints
 
-__all__ = ["flight_config", "gains_config", "params_config"]
+__all__ = ["flight_config", "gains_config", "params_config", "scenario_gains_config"]
 
 
 def params_config(params: QuadParams) -> dict[str, float]:
@@ -19,6 +19,12 @@ def gains_config(gains: Gains) -> dict[str, Any]:
     out = gains.as_dict()
     out["centers"] = list(gains.centers)
     return out
+
+
+def scenario_gains_config(s: Scenario, controller: str) -> dict[str, Any]:
+    """The ``gains`` dictionary of ``_core.simulate`` for ``controller`` in scenario ``s``: the
+    gains :meth:`Scenario.gains_for` resolves (the gain rule's unless the scenario names gains)."""
+    return gains_config(s.gains_for(controller))
 
 
 def trajectory_config(tr: Harmonic | Waypoints) -> dict[str, Any]:

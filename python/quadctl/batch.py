@@ -28,9 +28,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from . import _core
-from ._bridge import flight_config, gains_config
+from ._bridge import flight_config, scenario_gains_config
 from .errors import ParameterError
 from .memory import STATE_BYTES_PER_SAMPLE, bytes_per_flight, check_recording, recorded_bytes
+from .params import Gains
 from .result import SimResult
 from .scenario import CHANNELS, Scenario
 from .simulate import record_every, result_from_core
@@ -184,7 +185,7 @@ def _fly_chunk(
         from .python_controllers import fly_mixed
 
         return fly_mixed(scenarios, controllers, every, workers, pool)
-    jobs = [(flight_config(s), gains_config(s.gains), c) for s, c in zip(scenarios, controllers, strict=True)]
+    jobs = [(flight_config(s), scenario_gains_config(s, c), c) for s, c in zip(scenarios, controllers, strict=True)]
     return _core.simulate_batch(jobs, every, workers)
 
 
@@ -352,10 +353,10 @@ def _apply(s: Scenario, name: str, value: float) -> Scenario:
 
     head, _, rest = name.partition(".")
     if head in ("params", "gains") and rest:
-        fields = {f.name for f in dataclasses.fields(getattr(s, head))}
+        owner = type(s.params) if head == "params" else Gains  # a GainRule changes fields of Gains
+        fields = {f.name for f in dataclasses.fields(owner)}
         if rest not in fields:
-            owner = type(getattr(s, head)).__name__
-            raise ParameterError(f"{owner} has no field {rest!r}; fields: {', '.join(sorted(fields))}")
+            raise ParameterError(f"{owner.__name__} has no field {rest!r}; fields: {', '.join(sorted(fields))}")
         return _rebuilt(name, value, lambda: s.replace(**{head: {rest: value}}))
     if head == "disturbances" and rest:
         what, _, channel = rest.partition(".")
@@ -498,10 +499,11 @@ def _load_chunk(path: Path) -> list[dict[str, Any]]:
     return [{k: (math.inf if v == "inf" else (math.nan if v is None else v)) for k, v in r.items()} for r in rows]
 
 
-def scenario_hash(scenario: Scenario) -> str:
-    """SHA-256 of what the core flies for ``scenario`` (its flight and gains configuration as
-    canonical JSON; the name and description do not count)."""
-    doc = {"flight": flight_config(scenario), "gains": gains_config(scenario.gains)}
+def scenario_hash(scenario: Scenario, controller: str = "rbfnn-intsmc") -> str:
+    """SHA-256 of what the core flies for ``scenario`` with ``controller`` (its flight
+    configuration and the gains ``scenario.gains_for(controller)`` as canonical JSON; the name
+    and description do not count)."""
+    doc = {"flight": flight_config(scenario), "gains": scenario_gains_config(scenario, controller)}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
@@ -524,7 +526,8 @@ def _manifest(
 
     doc = {
         "quadctl_version": _core.__version__,
-        "scenario_sha256": scenario_hash(scenario),
+        # A Python controller flies none of the scenario's gains: the default's stand for them.
+        "scenario_sha256": scenario_hash(scenario, controller if isinstance(controller, str) else "rbfnn-intsmc"),
         "vary": {name: _describe_spec(vary[name]) for name in sorted(vary)},
         "seed": int(seed),
         "controller": describe_controller(controller),

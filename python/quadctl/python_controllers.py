@@ -292,13 +292,13 @@ def fly_mixed(
     in the order given. Every flight is independent, so the results are bit-identical however
     they are split."""
     out: list[dict[str, Any] | None] = [None] * len(scenarios)
-    named = [i for i, c in enumerate(controllers) if isinstance(c, str)]
+    named = [(i, c) for i, c in enumerate(controllers) if isinstance(c, str)]
     python = [i for i, c in enumerate(controllers) if not isinstance(c, str)]
     if named:
-        from ._bridge import gains_config
+        from ._bridge import scenario_gains_config
 
-        jobs = [(flight_config(scenarios[i]), gains_config(scenarios[i].gains), controllers[i]) for i in named]
-        for i, raw in zip(named, _core.simulate_batch(jobs, every, workers), strict=True):
+        jobs = [(flight_config(scenarios[i]), scenario_gains_config(scenarios[i], c), c) for i, c in named]
+        for (i, _), raw in zip(named, _core.simulate_batch(jobs, every, workers), strict=True):
             out[i] = raw
     if python:
         jobs = [(scenarios[i], controllers[i]) for i in python]

@@ -1,10 +1,11 @@
 """Every shipped controller on every real-vehicle scenario: the vehicle x scenario x controller
 table and the figures of ``docs/real-vehicles.md`` (``quadctl real-vehicles --out DIR``).
 
-The paper's four controllers fly twice: with the paper's gains, and with the gain rule's for
-the vehicle (:meth:`quadctl.Vehicle.gains`, docs/controllers.md); ``se3`` flies with its own
-inertia-normalised gains (RotorPy's). What a flight shows is reported as it happens,
-divergence included.
+The paper's four controllers fly twice: with the paper's gains, asked for by name
+(``gains="paper"``), and as the scenarios ship, with the gain rule's for the vehicle
+(:meth:`quadctl.Vehicle.gains`, docs/controllers.md); ``se3`` flies as shipped too, where the
+rule gives it its own inertia-normalised gains (RotorPy's). What a flight shows is reported as
+it happens, divergence included.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .gain_rule import GainRule
+from .params import Gains
 from .reproduce import update_doc
 from .result import SimResult
 from .scenario_files import builtin_scenario
@@ -36,22 +39,28 @@ GAINS = ("paper", "rule")
 
 
 def gains_label(r: SimResult) -> str:
-    """``"rule"`` for a flight with the gain rule's gains, ``"paper"`` or ``"own"`` (se3)."""
+    """What the flight's scenario asked for: ``"own"`` for se3 (whose gains are its own under
+    either set), ``"rule"`` for a :class:`~quadctl.GainRule`, ``"paper"`` for the paper's
+    gains (``Gains()``), ``"named"`` for other gains."""
     if r.controller == "se3":
         return "own"
-    return "rule" if r.scenario.gains.tilt_max > 0 else "paper"
+    gains = r.scenario.gains
+    if isinstance(gains, GainRule):
+        return "rule" if not gains.changes else "named"
+    return "paper" if gains == Gains() else "named"
 
 
 def fly_all() -> dict[str, list[SimResult]]:
-    """Each real-vehicle scenario flown by every controller, the paper's with both gain sets."""
+    """Each real-vehicle scenario flown by every controller as shipped (the gain rule), the
+    paper's controllers also with the paper's gains asked for by name, first."""
     out = {}
     for name in SCENARIOS:
         scenario = builtin_scenario(name)
         record = SOAK_EVERY if name == SOAK else "full"
         flights = []
         for c in CONTROLLERS:
-            sets = [scenario.gains] if c == "se3" else [scenario.gains, scenario.vehicle.gains(c, scenario.rate_hz)]
-            flights += [simulate(scenario.replace(gains=g), controller=c, record=record) for g in sets]
+            sets = [scenario] if c == "se3" else [scenario.replace(gains="paper"), scenario]
+            flights += [simulate(s, controller=c, record=record) for s in sets]
         out[name] = flights
     return out
 

@@ -16,6 +16,7 @@ from typing import Union
 
 from . import _core
 from .errors import ParameterError
+from .gain_rule import GainRule, gains_preset
 from .params import Gains, QuadParams, check_finite, check_positive
 from .vehicles import Actuators, Vehicle
 
@@ -233,6 +234,12 @@ class Scenario:
     controller knowing. The air: linear ``drag`` (N s/m per earth axis) and ``wind``. What the
     controller sees: ``sensors`` (``None``: the exact state). ``replace(vehicle=...)`` sets
     ``params``, ``actuators`` and ``vehicle_name`` from a :class:`~quadctl.Vehicle` or preset name.
+
+    The gains: a :class:`~quadctl.GainRule` (the default: each controller flies the gain rule's
+    gains for the vehicle at ``rate_hz``, :meth:`quadctl.Vehicle.gains`, which are the paper's
+    on the paper's ideal vehicle) or a :class:`~quadctl.Gains` flown as it is by every
+    controller (``Gains()``: the paper's). ``"paper"`` and ``"rule"`` name the two.
+    :meth:`gains_for` gives the gains a controller flies.
     """
 
     name: str
@@ -240,7 +247,7 @@ class Scenario:
     initial_state: tuple[float, ...]
     duration: float
     params: QuadParams = field(default_factory=QuadParams)
-    gains: Gains = field(default_factory=Gains)
+    gains: Gains | GainRule = field(default_factory=GainRule)
     disturbances: Disturbances = field(default_factory=Disturbances)
     uncertainty: bool = True
     noise: Noise | None = None
@@ -267,8 +274,10 @@ class Scenario:
         object.__setattr__(self, "rate_hz", check_positive("Scenario", "rate_hz", self.rate_hz))
         if not isinstance(self.params, QuadParams):
             raise ParameterError("Scenario.params must be a QuadParams")
-        if not isinstance(self.gains, Gains):
-            raise ParameterError("Scenario.gains must be a Gains")
+        if isinstance(self.gains, str):
+            object.__setattr__(self, "gains", gains_preset(self.gains))
+        if not isinstance(self.gains, (Gains, GainRule)):
+            gains_preset(self.gains)  # raises, naming what is allowed
         if not isinstance(self.disturbances, Disturbances):
             raise ParameterError("Scenario.disturbances must be a Disturbances")
         if self.noise is not None and not isinstance(self.noise, Noise):
@@ -304,6 +313,33 @@ class Scenario:
         if self.sensors is not None and not isinstance(self.sensors, Sensors):
             raise ParameterError("Scenario.sensors must be a Sensors or None")
         self._check_with_the_core()
+        self._check_the_rule()
+
+    def _check_the_rule(self) -> None:
+        """The gain rule refuses a vehicle whose rotors cannot lift it (docs/controllers.md):
+        a scenario that flies the rule on one is refused here, naming ``actuators.omega_max``,
+        rather than when it flies (a sweep's draw of it becomes that run's ``"invalid"`` row)."""
+        if not isinstance(self.gains, GainRule) or self.actuators is None:
+            return
+        try:
+            self.gains_for("rbfnn-intsmc")  # the rule refuses a vehicle for every controller alike
+        except ParameterError as exc:
+            if exc.field is None or not exc.field.startswith("actuators."):
+                raise
+            raise ParameterError(
+                f"Scenario.{exc}: the gain rule has no gains for this vehicle; "
+                "name the gains to fly it anyway (a Gains in Python, a [gains] table in a file)",
+                f"Scenario.{exc.field}",
+            ) from None
+
+    def gains_for(self, controller: str) -> Gains:
+        """The gains ``controller`` (a built-in name, :data:`quadctl.CONTROLLERS`) flies in
+        this scenario: ``gains`` itself if it is a :class:`~quadctl.Gains`; for a
+        :class:`~quadctl.GainRule`, ``vehicle.gains(controller, rate_hz)`` with the rule's
+        changes. Every flight, batch, sweep and environment builds its gains from this."""
+        if isinstance(self.gains, Gains):
+            return self.gains
+        return self.gains.gains(self.vehicle, controller, self.rate_hz)
 
     def _check_with_the_core(self) -> None:
         """The rules across fields (the substep count, the number of control periods, the
@@ -337,9 +373,12 @@ class Scenario:
     def replace(self, **changes: object) -> Scenario:
         """A copy with some fields changed, e.g. ``s.replace(duration=10, uncertainty=False)``.
 
-        ``params=`` and ``gains=`` also accept a dict of field changes, applied to the current ones;
-        ``vehicle=`` (a :class:`~quadctl.Vehicle` or a preset name) sets ``params``, ``actuators``
-        and ``vehicle_name`` together.
+        ``params=`` and ``gains=`` also accept a dict of field changes, applied to the current ones
+        (to a :class:`~quadctl.GainRule`'s changes if the scenario flies the rule); ``gains="paper"``
+        asks for the paper's gains (``Gains()``), ``gains="rule"`` for the gain rule's
+        (``GainRule()``). ``vehicle=`` (a :class:`~quadctl.Vehicle` or a preset name) sets
+        ``params``, ``actuators`` and ``vehicle_name`` together; the gains stay as they are (a
+        rule follows the new vehicle, named gains stay named).
         """
         if "vehicle" in changes:
             from .vehicles import vehicle as preset
@@ -351,6 +390,9 @@ class Scenario:
         for key in ("params", "gains"):
             if isinstance(changes.get(key), dict):
                 current = getattr(self, key)
+                if isinstance(current, GainRule):
+                    changes[key] = current.changed(changes[key])  # type: ignore[arg-type]
+                    continue
                 _check_fields(type(current), changes[key])  # type: ignore[arg-type]
                 changes[key] = dataclasses.replace(current, **changes[key])  # type: ignore[arg-type]
         _check_fields(Scenario, changes)

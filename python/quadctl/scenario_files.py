@@ -28,6 +28,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from .errors import ParameterError, ScenarioError
+from .gain_rule import GAINS_PRESETS, GainRule
 from .params import Gains, QuadParams
 from .result import STATE_LABELS
 from .scenario import (
@@ -231,22 +232,41 @@ class _Table:
             self.fail(f"{self.key(name)} = {_fmt(value)}" if name else self.path, f"is invalid: {exc}")
 
 
-def _read_overrides(top: _Table, name: str, cls: type, base: Any = None) -> Any:
+def _read_overrides(top: _Table, name: str, cls: type, base: Any = None, other_keys: tuple[str, ...] = ()) -> Any:
     """``[params]`` / ``[gains]``: fields of QuadParams / Gains overridden by name (of ``base``,
-    or of the defaults)."""
+    or of the defaults); ``other_keys`` are allowed in the table too and read elsewhere."""
     names = tuple(f.name for f in dataclasses.fields(cls))
     base = cls() if base is None else base
-    table = top.table(name, names)
+    table = top.table(name, (*other_keys, *names))
     if table is None:
         return base
     changes: dict[str, Any] = {}
     for key, value in table.data.items():
+        if key in other_keys:
+            continue
         if isinstance(value, list):
             value = tuple(value)
         # One field at a time, so that the dataclass's own error is pinned to its key.
         table.build(key, table.data[key], lambda key=key, value=value: dataclasses.replace(base, **{key: value}))
         changes[key] = value
     return table.build("", None, lambda: dataclasses.replace(base, **changes))
+
+
+def _read_gains(top: _Table) -> Gains | GainRule:
+    """``[gains]``: ``preset = "paper"`` (the paper's gains) or ``"rule"`` (the gain rule's for
+    the vehicle and rate), changed by the other keys. Without the table: the rule. A table
+    without ``preset`` keeps its old meaning: the paper's gains, changed by its keys."""
+    if not top.has("gains"):
+        return GainRule()
+    paper = _read_overrides(top, "gains", Gains, other_keys=("preset",))
+    table = top.table("gains", tuple(top.data["gains"]))  # read and checked above: a table
+    assert table is not None
+    preset = table.string("preset", "paper")
+    if preset not in GAINS_PRESETS:
+        table.value_error("preset", preset, f"is not a gains preset (use {' or '.join(map(repr, GAINS_PRESETS))})")
+    if preset == "paper":
+        return paper
+    return GainRule({k: getattr(paper, k) for k in table.data if k != "preset"})
 
 
 def _read_vehicle(top: _Table) -> dict[str, Any]:
@@ -418,7 +438,7 @@ def _read(data: dict[str, Any], source: str, default_name: str) -> Scenario:
     plant = _read_vehicle(top)
     plant.update(_read_air(top))
     sensors = _read_sensors(top)
-    gains = _read_overrides(top, "gains", Gains)
+    gains = _read_gains(top)
     initial_state = position + attitude + velocity + attitude_rate
     keys = {
         "Scenario.duration": ("duration", duration),
@@ -582,7 +602,10 @@ def _overrides(obj: Any) -> dict[str, Any]:
 def scenario_to_toml(scenario: Scenario) -> str:
     """The TOML text of ``scenario``; :func:`parse_scenario` of it gives an equal scenario.
 
-    Only the ``params`` and ``gains`` that differ from the defaults are written.
+    Only the ``params`` that differ from the defaults are written. The gains are written as a
+    ``[gains]`` table with their ``preset`` (``"paper"`` for a :class:`~quadctl.Gains`,
+    ``"rule"`` for a :class:`~quadctl.GainRule`) and the fields that differ from the paper's
+    gains, or the rule's changes.
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError("scenario_to_toml needs a Scenario")
@@ -623,9 +646,9 @@ def scenario_to_toml(scenario: Scenario) -> str:
         ]
     if s.noise is not None:
         lines += ["", "[noise]", f"sd = {v(s.noise.sd)}", f"seed = {v(s.noise.seed)}"]
-    sections: list[tuple[str, Any]] = [("gains", s.gains)]
+    sections: list[tuple[str, Any]] = []
     if s.vehicle_name == "paper" and s.actuators is None and s.payload == 0.0:
-        sections.insert(0, ("params", s.params))
+        sections.append(("params", s.params))
     else:
         lines += ["", "[vehicle]", f"name = {v(s.vehicle_name)}", f"payload = {v(s.payload)}"]
         if s.actuators is None:
@@ -651,4 +674,8 @@ def scenario_to_toml(scenario: Scenario) -> str:
         changed = _overrides(obj)
         if changed:
             lines += ["", f"[{title}]"] + [f"{k} = {v(x)}" for k, x in changed.items()]
+    if isinstance(s.gains, GainRule):
+        lines += ["", "[gains]", 'preset = "rule"'] + [f"{k} = {v(x)}" for k, x in s.gains.changes]
+    else:
+        lines += ["", "[gains]", 'preset = "paper"'] + [f"{k} = {v(x)}" for k, x in _overrides(s.gains).items()]
     return "\n".join(lines) + "\n"

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._bridge import flight_config, gains_config
+from ._bridge import flight_config, scenario_gains_config
 from .errors import ParameterError
 from .memory import check_recording, recorded_bytes
 from .result import SimResult
@@ -74,7 +74,7 @@ def simulate(
     steps = scenario.steps
     if backend == "rust":
         check_recording(lambda k: recorded_bytes(steps, k), every, f"simulate({scenario.name!r})", reuses_spare=True)
-        raw = _core.simulate(flight_config(scenario), gains_config(scenario.gains), controller, every)
+        raw = _core.simulate(flight_config(scenario), scenario_gains_config(scenario, controller), controller, every)
         return result_from_core(scenario, controller, raw)
     from .metrics import compute_metrics, onsets_of
     from .reference import simulate as reference_simulate

@@ -20,8 +20,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .. import _core
-from .._bridge import flight_config, gains_config
+from .._bridge import flight_config, scenario_gains_config
 from ..errors import ParameterError
+from ..gain_rule import GainRule
 from ..params import Gains
 from ..scenario import Axis, Harmonic, Scenario
 from ..scenario_files import resolve_scenario
@@ -121,7 +122,7 @@ class EnvConfig:
         }
         return _core.Episodes(
             flight_config(s),
-            gains_config(s.gains),
+            scenario_gains_config(s, "rbfnn-intsmc"),
             num_envs,
             self.action,
             self.decimation,
@@ -196,8 +197,10 @@ def make_config(
     ``max_position_error`` (m) and ``max_attitude`` (rad, roll or pitch): beyond them the episode
     terminates. ``reward``: weights overriding :data:`REWARD_WEIGHTS`. ``attitude_gains``: the
     gains of the IntSMC inner loop of the attitude mode, a :class:`~quadctl.Gains` or a dict of
-    changes to the default: the gain rule's for the vehicle at ``rate_hz``
-    (:meth:`quadctl.Vehicle.gains`; the paper's gains for the paper's ideal vehicle).
+    changes to the default: the scenario's (:meth:`quadctl.Scenario.gains_for`), which are the
+    gain rule's for the vehicle at ``rate_hz`` (:meth:`quadctl.Vehicle.gains`; the paper's gains
+    for the paper's ideal vehicle) unless the scenario names gains; on a ``vehicle`` that
+    replaces the scenario's, always the rule's.
     """
     if task not in TASKS:
         raise ParameterError(f"task must be one of {', '.join(TASKS)}, got {task!r}")
@@ -211,10 +214,11 @@ def make_config(
     if task == "hover":
         s = _hover_scenario(base, target)
         if base is None or vehicle is not None:
-            s = s.replace(vehicle=preset("crazyflie" if vehicle is None else vehicle))
+            s = s.replace(vehicle=preset("crazyflie" if vehicle is None else vehicle), gains=GainRule())
     else:
         assert base is not None
-        s = base if vehicle is None else base.replace(vehicle=preset(vehicle))
+        # Gains a scenario names are for its own vehicle: another vehicle flies the rule's.
+        s = base if vehicle is None else base.replace(vehicle=preset(vehicle), gains=GainRule())
     if rate_hz is None:
         rate_hz = s.rate_hz if base is not None else (1000.0 if s.actuators is None else 500.0)
     rate_hz = _number("rate_hz", rate_hz)
@@ -268,12 +272,11 @@ def make_config(
 
 
 def _attitude_gains(s: Scenario, gains: Gains | Mapping[str, float] | None) -> Gains:
-    """The inner loop's gains: ``gains`` itself, or the gain rule's for the vehicle at the
-    scenario's rate with the changes ``gains`` holds."""
+    """The inner loop's gains: ``gains`` itself, or the scenario's at its rate
+    (:meth:`Scenario.gains_for`) with the changes ``gains`` holds."""
     if isinstance(gains, Gains):
         return gains
-    rule = s.vehicle.gains("rbfnn-intsmc", rate_hz=s.rate_hz)
-    return s.replace(gains=rule).replace(gains=dict(gains or {})).gains
+    return s.replace(gains=dict(gains or {})).gains_for("rbfnn-intsmc")
 
 
 def _spaces(episodes: Any) -> tuple[spaces.Box, spaces.Box]:

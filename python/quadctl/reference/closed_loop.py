@@ -109,7 +109,9 @@ def simulate(scenario: Scenario, controller_name: str) -> dict:
     ``"diverged"``, or ``"faulted"`` when the reference became non-finite), ``t_end`` (time of
     the last recorded sample) and ``message`` (empty when completed).
     """
-    controller = make_controller(controller_name, scenario.params, scenario.gains, scenario.rate_hz, scenario.actuators)
+    controller = make_controller(
+        controller_name, scenario.params, scenario.gains_for(controller_name), scenario.rate_hz, scenario.actuators
+    )
     with_uncertainty = scenario.uncertainty
     h = scenario.period
     n_periods = scenario.steps
