@@ -325,7 +325,7 @@ def test_monte_carlo_with_a_python_factory_in_processes_matches_one_process(tmp_
     heavy = one.table["params.m"] > 0.8
     assert heavy.any() and (~heavy).any()
     assert (one.table["status"][heavy] == "failed").all() and (one.table["status"][~heavy] == "completed").all()
-    manifest = json.loads((tmp_path / "sweep" / "manifest.json").read_text())
+    manifest = json.loads((tmp_path / "sweep" / "manifest.json").read_text())["settings"]
     assert manifest["controller"] == "python test_python_controllers.fails_on_heavy"
     # A resumed sweep reads its chunks back.
     again = quadctl.batch.monte_carlo(
@@ -379,7 +379,7 @@ def test_the_sweep_command_flies_a_python_controller_in_worker_processes(tmp_pat
     args = ["sweep", str(tmp_path / "short.toml"), "--n", "4", "--workers", "2", "--controller", CASCADED_PID]
     assert main([*args, "--vary", "initial_state.x=uniform:0.4:0.6", "--out", str(out)]) == 0
     assert "CascadedPID: 4 flights, 0 did not complete" in capsys.readouterr().out
-    manifest = json.loads((out / "chunks" / "CascadedPID" / "manifest.json").read_text())
+    manifest = json.loads((out / "chunks" / "CascadedPID" / "manifest.json").read_text())["settings"]
     assert manifest["controller"] == "python cascaded_pid.CascadedPID"
     table = (out / "short_CascadedPID.csv").read_text().splitlines()
     assert len(table) == 5 and table[0].startswith("index,controller,status")

@@ -111,9 +111,11 @@ def test_sigint_to_the_parent_alone_stops_the_batch_and_its_workers():
     p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, start_new_session=True)
     assert p.stdout is not None
     assert p.stdout.readline().strip() == "flying"
-    time.sleep(3.0)  # the workers are up and flying
-    children = _children(p.pid)
-    assert children, "no worker processes to stop"
+    deadline = time.monotonic() + 60
+    while len(children := _children(p.pid)) < 2 and time.monotonic() < deadline:
+        time.sleep(0.1)  # until both workers are up
+    assert len(children) >= 2, "no worker processes to stop"
+    time.sleep(0.5)
     os.kill(p.pid, signal.SIGINT)  # the parent alone, not its process group
     out, _ = p.communicate(timeout=30)
     assert "interrupted" in out

@@ -49,7 +49,7 @@ import numpy as np
 
 from .. import _core
 from ..errors import ParameterError
-from ..model.config import flight_config, gains_config
+from ..model.config import flight_config, scenario_gains_config
 from ..model.labels import check_controller
 from ..model.scenario import Scenario
 from .memory import check_recording, record_every, recorded_bytes
@@ -299,11 +299,11 @@ def fly_mixed(
     in the order given. Every flight is independent, so the results are bit-identical however
     they are split."""
     out: list[dict[str, Any] | None] = [None] * len(scenarios)
-    named = [i for i, c in enumerate(controllers) if isinstance(c, str)]
+    named = [(i, c) for i, c in enumerate(controllers) if isinstance(c, str)]
     python = [i for i, c in enumerate(controllers) if not isinstance(c, str)]
     if named:
-        jobs = [(flight_config(scenarios[i]), gains_config(scenarios[i].gains), controllers[i]) for i in named]
-        for i, raw in zip(named, _core.simulate_batch(jobs, every, workers), strict=True):
+        jobs = [(flight_config(scenarios[i]), scenario_gains_config(scenarios[i], c), c) for i, c in named]
+        for (i, _), raw in zip(named, _core.simulate_batch(jobs, every, workers), strict=True):
             out[i] = raw
     if python:
         jobs = [(scenarios[i], controllers[i]) for i in python]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from .. import _core
 from ..errors import ParameterError
-from ..model.config import flight_config, gains_config
+from ..model.config import flight_config, scenario_gains_config
 from ..model.labels import check_controller
 from ..model.scenario import Scenario
 from ..reference import simulate as reference_simulate
@@ -49,7 +49,7 @@ def simulate(
     steps = scenario.steps
     if backend == "rust":
         check_recording(lambda k: recorded_bytes(steps, k), every, f"simulate({scenario.name!r})", reuses_spare=True)
-        raw = _core.simulate(flight_config(scenario), gains_config(scenario.gains), controller, every)
+        raw = _core.simulate(flight_config(scenario), scenario_gains_config(scenario, controller), controller, every)
         return result_from_core(scenario, controller, raw)
     check_recording(
         lambda k: recorded_bytes(steps, k),

@@ -2,7 +2,7 @@
 reference trajectories, the rigid-body dynamics and the names of every component.
 
 Nothing here flies: :mod:`quadctl.flights` does. The modules import, in this order,
-``labels``, ``config`` (the dictionaries the core reads), ``params``, ``vehicles``,
+``labels``, ``config`` (the dictionaries the core reads), ``params``, ``gain_rule``, ``vehicles``,
 ``scenario``, ``scenario_files`` (scenarios as TOML), ``trajectories``, ``dynamics``; none
 imports one after it.
 """
@@ -10,6 +10,7 @@ imports one after it.
 from __future__ import annotations
 
 from . import dynamics
+from .gain_rule import GainRule
 from .labels import CHANNELS, CONTROL_LABELS, CONTROLLERS, SETPOINT_LABELS, STATE_LABELS
 from .params import Gains, QuadParams
 from .scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Sensors, Waypoints, Wind
@@ -26,6 +27,7 @@ __all__ = [
     "Actuators",
     "Axis",
     "Disturbances",
+    "GainRule",
     "Gains",
     "Harmonic",
     "Noise",

@@ -41,8 +41,9 @@ from ..flights.python_controllers import (
 )
 from ..flights.record import require_pandas
 from ..flights.result import SimResult, result_from_core
-from ..model.config import flight_config, gains_config
+from ..model.config import flight_config, scenario_gains_config
 from ..model.labels import CHANNELS, STATE_LABELS
+from ..model.params import Gains
 from ..model.scenario import Scenario
 from .sweep_folder import MANIFEST, SweepFolder
 
@@ -186,7 +187,7 @@ def _fly_chunk(
 ) -> list[dict[str, Any]]:
     if not all(isinstance(c, str) for c in controllers):  # Python controllers (docs/own-controller.md)
         return fly_mixed(scenarios, controllers, every, workers, pool)
-    jobs = [(flight_config(s), gains_config(s.gains), c) for s, c in zip(scenarios, controllers, strict=True)]
+    jobs = [(flight_config(s), scenario_gains_config(s, c), c) for s, c in zip(scenarios, controllers, strict=True)]
     return _core.simulate_batch(jobs, every, workers)
 
 
@@ -344,10 +345,10 @@ def _apply(s: Scenario, name: str, value: float) -> Scenario:
     :class:`InvalidDraw` (a subclass)."""
     head, _, rest = name.partition(".")
     if head in ("params", "gains") and rest:
-        fields = {f.name for f in dataclasses.fields(getattr(s, head))}
+        owner = type(s.params) if head == "params" else Gains  # a GainRule changes fields of Gains
+        fields = {f.name for f in dataclasses.fields(owner)}
         if rest not in fields:
-            owner = type(getattr(s, head)).__name__
-            raise ParameterError(f"{owner} has no field {rest!r}; fields: {', '.join(sorted(fields))}")
+            raise ParameterError(f"{owner.__name__} has no field {rest!r}; fields: {', '.join(sorted(fields))}")
         return _rebuilt(name, value, lambda: s.replace(**{head: {rest: value}}))
     if head == "disturbances" and rest:
         what, _, channel = rest.partition(".")
@@ -465,10 +466,11 @@ def _mc_chunk(
     return rows, raws  # type: ignore[return-value]
 
 
-def scenario_hash(scenario: Scenario) -> str:
-    """SHA-256 of what the core flies for ``scenario`` (its flight and gains configuration as
-    canonical JSON; the name and description do not count)."""
-    doc = {"flight": flight_config(scenario), "gains": gains_config(scenario.gains)}
+def scenario_hash(scenario: Scenario, controller: str = "rbfnn-intsmc") -> str:
+    """SHA-256 of what the core flies for ``scenario`` with ``controller`` (its flight
+    configuration and the gains ``scenario.gains_for(controller)`` as canonical JSON; the name
+    and description do not count)."""
+    doc = {"flight": flight_config(scenario), "gains": scenario_gains_config(scenario, controller)}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
@@ -489,7 +491,8 @@ def _manifest(
 ) -> dict[str, Any]:
     doc = {
         "quadctl_version": _core.__version__,
-        "scenario_sha256": scenario_hash(scenario),
+        # A Python controller flies none of the scenario's gains: the default's stand for them.
+        "scenario_sha256": scenario_hash(scenario, controller if isinstance(controller, str) else "rbfnn-intsmc"),
         "vary": {name: _describe_spec(vary[name]) for name in sorted(vary)},
         "seed": int(seed),
         "controller": describe_controller(controller),
