@@ -16,9 +16,9 @@ from pathlib import Path
 import pytest
 
 import quadctl
-from quadctl.studies import real_vehicles
 from quadctl.cli import main
 from quadctl.io import parse_scenario, scenario_to_toml
+from quadctl.studies import real_vehicles
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "real-vehicles.md"
 

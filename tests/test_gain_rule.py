@@ -12,8 +12,8 @@ import pytest
 
 import quadctl
 from quadctl import GainRule, Gains, ParameterError, ScenarioError, batch
-from quadctl.model.config import flight_config, gains_config
 from quadctl.io import parse_scenario, scenario_to_toml
+from quadctl.model.config import flight_config, gains_config
 
 HELIX = quadctl.scenario("crazyflie-helix")
 PAPER = quadctl.scenario("paper-4.1")

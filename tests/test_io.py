@@ -17,6 +17,7 @@ import pytest
 
 import quadctl
 from quadctl.errors import ParameterError
+from quadctl.flights.result import SimResult
 from quadctl.io import (
     FORMAT,
     load_arrays,
@@ -28,7 +29,6 @@ from quadctl.io import (
     save_csv,
     save_metrics,
 )
-from quadctl.flights.result import SimResult
 from quadctl.model.labels import STATE_LABELS
 
 

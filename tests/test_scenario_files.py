@@ -10,6 +10,8 @@ import pytest
 
 import quadctl
 from quadctl.errors import ParameterError, ScenarioError
+from quadctl.model.params import Gains, QuadParams
+from quadctl.model.scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
 from quadctl.model.scenario_files import (
     builtin_scenario,
     builtin_scenarios,
@@ -17,8 +19,6 @@ from quadctl.model.scenario_files import (
     parse_scenario,
     scenario_to_toml,
 )
-from quadctl.model.params import Gains, QuadParams
-from quadctl.model.scenario import Axis, Disturbances, Harmonic, Noise, Scenario, Waypoints
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "python" / "quadctl" / "scenarios"
 
