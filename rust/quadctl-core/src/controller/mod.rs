@@ -8,6 +8,7 @@ mod allocation;
 mod attitude_reference;
 mod backstepping;
 pub mod gain_rule;
+mod gain_table;
 mod gains;
 pub mod guard;
 mod hierarchical;
@@ -21,7 +22,8 @@ pub use attitude_reference::{
     thrust_and_attitude, thrust_vector, AttitudeCommand, AttitudeRef, CommandFilter,
 };
 pub use backstepping::Backstepping;
-pub use gains::{Gains, NetworkInputs};
+pub use gain_table::{GainDefault, GainField, GainRange};
+pub use gains::{Gains, NetworkInputs, GAIN_FIELDS};
 pub use guard::Fault;
 pub use hierarchical::{AttitudeLaw, Hierarchical, PositionLaw, Saturation};
 pub use hinf::HinfAttitude;
