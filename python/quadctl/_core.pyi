@@ -6,7 +6,7 @@ Configuration dictionaries are the ones built by ``quadctl._bridge``; every func
 """
 
 from collections.abc import Sequence
-from typing import Any, Literal
+from typing import Any, Literal, TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -106,6 +106,34 @@ def simulate_python(
 def spare_recording_bytes() -> int: ...
 def default_params() -> dict[str, float]: ...
 def default_gains() -> dict[str, Any]: ...
+
+class _GainField(TypedDict):
+    """One row of the core's gain table (``quadctl_core::controller::GAIN_FIELDS``)."""
+
+    name: str
+    """The field of ``Gains`` and key of a gains dict (``"kv"``)."""
+    field: str
+    """The name errors give it (``"gains.kv"``)."""
+    unit: str
+    """Its unit (``"-"``: none; ``"as X"``: the units of the network's inputs)."""
+    doc: str
+    kind: Literal["number", "numbers", "choice"]
+    default: float | list[float] | str
+    length: int | None
+    """How many values a ``"numbers"`` gain has."""
+    range: Literal["positive", "non_negative", "finite", "within", "one_of"]
+    allowed: str
+    """The range in the words of the core's error (``"finite and > 0"``)."""
+    lo: float | None
+    hi: float | None
+    hi_open: bool | None
+    """For ``"within"``: ``lo <= v < hi`` if true, ``lo <= v <= hi`` if false."""
+    choices: list[str] | None
+    """For ``"one_of"``: the names allowed."""
+
+def gain_fields() -> list[_GainField]:
+    """Every gain in the order of the fields of ``Gains``: name, unit, default, range, meaning."""
+
 def vehicle_presets() -> list[dict[str, Any]]: ...
 def vehicle_gains(name: str, params: _Config, actuators: _Config | None, rate_hz: float) -> dict[str, Any]: ...
 

@@ -10,14 +10,14 @@ use numpy::{
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyDict;
-use quadctl_core::controller::NetworkInputs;
+use quadctl_core::controller::{GainDefault, GainField, GainRange, GAIN_FIELDS};
 use quadctl_core::disturbance::{Disturbances, NoiseConfig};
 use quadctl_core::mixer::Layout;
 use quadctl_core::plant::{Actuators, Air, PlantConfig, SensorNoise, Sensors, Wind};
 use quadctl_core::trajectory::{Axis, Harmonic, Waypoints};
 use quadctl_core::{AnyTrajectory, Flight, Gains, QuadParams, State};
 
-use crate::errors::{core_error, field_error, parameter_error};
+use crate::errors::{core_error, field_error, internal_error, parameter_error};
 
 /// `d[key]` extracted as `T`, or a `ParameterError` naming `ctx.key`.
 pub fn get<'py, T>(d: &Bound<'py, PyDict>, ctx: &str, key: &str) -> PyResult<T>
@@ -324,57 +324,77 @@ pub fn params(d: &Bound<'_, PyDict>) -> PyResult<QuadParams> {
     .map_err(core_error)
 }
 
+/// The gains of dict `d`, read by iterating the core's table (`GAIN_FIELDS`): every gain must
+/// be present (a missing one is a `ParameterError` naming it), a key that is not a gain is
+/// refused naming it, and the whole is checked by `Gains::validate`.
 pub fn gains(d: &Bound<'_, PyDict>) -> PyResult<Gains> {
     let c = "gains";
-    Gains {
-        lam: get(d, c, "lam")?,
-        kv: get(d, c, "kv")?,
-        adapt: get(d, c, "adapt")?,
-        sigma: get(d, c, "sigma")?,
-        centers: get_fixed::<7>(d, c, "centers")?,
-        k_w: get(d, c, "k_w")?,
-        rho_w: get(d, c, "rho_w")?,
-        a_w: get(d, c, "a_w")?,
-        k_n: get(d, c, "k_n")?,
-        rho_n: get(d, c, "rho_n")?,
-        a_n: get(d, c, "a_n")?,
-        filter_wn: get(d, c, "filter_wn")?,
-        filter_zeta: get(d, c, "filter_zeta")?,
-        thrust_min_ratio: get(d, c, "thrust_min_ratio")?,
-        bs_k1: get(d, c, "bs_k1")?,
-        bs_k2: get(d, c, "bs_k2")?,
-        bs_lambda: get(d, c, "bs_lambda")?,
-        hinf_w1: get(d, c, "hinf_w1")?,
-        hinf_w2: get(d, c, "hinf_w2")?,
-        hinf_w3: get(d, c, "hinf_w3")?,
-        hinf_wu: get(d, c, "hinf_wu")?,
-        se3_kp_xy: get(d, c, "se3_kp_xy")?,
-        se3_kp_z: get(d, c, "se3_kp_z")?,
-        se3_kd_xy: get(d, c, "se3_kd_xy")?,
-        se3_kd_z: get(d, c, "se3_kd_z")?,
-        se3_kr: get(d, c, "se3_kr")?,
-        se3_kw: get(d, c, "se3_kw")?,
-        tilt_max: get(d, c, "tilt_max")?,
-        adapt_sigma: get(d, c, "adapt_sigma")?,
-        adapt_emod: get(d, c, "adapt_emod")?,
-        w_max: get(d, c, "w_max")?,
-        accel_ff: get(d, c, "accel_ff")?,
-        network_inputs: {
-            let name: String = get(d, c, "network_inputs")?;
-            NetworkInputs::from_name(&name).ok_or_else(|| {
-                let names: Vec<&str> = NetworkInputs::ALL.iter().map(|n| n.name()).collect();
-                field_error(
-                    "gains.network_inputs",
-                    format!(
-                        "gains.network_inputs must be one of {}, got '{name}'",
-                        quoted(&names)
-                    ),
-                )
-            })?
-        },
+    for key in d.keys() {
+        let name = key.extract::<String>().ok();
+        if name.as_deref().and_then(GainField::find).is_none() {
+            let names: Vec<&str> = GAIN_FIELDS.iter().map(|f| f.name).collect();
+            let field = format!(
+                "{c}.{}",
+                key.str().map(|s| s.to_string()).unwrap_or_default()
+            );
+            return Err(field_error(
+                &field,
+                format!("{field} is not a gain; the gains are {}", names.join(", ")),
+            ));
+        }
     }
-    .validate()
-    .map_err(core_error)
+    let mut g = Gains::default();
+    for f in GAIN_FIELDS {
+        let stored = match f.default {
+            GainDefault::Number(_) => g.set(f.name, get(d, c, f.name)?),
+            GainDefault::Numbers(_) => match g.numbers_mut(f.name) {
+                Some(out) => {
+                    get_numbers(d, c, f.name, out)?;
+                    true
+                }
+                None => false,
+            },
+            GainDefault::Name(_) => {
+                let name: String = get(d, c, f.name)?;
+                if !g.set_choice(f.name, &name) {
+                    let names = match f.range {
+                        GainRange::OneOf(names) => names,
+                        _ => &[],
+                    };
+                    return Err(field_error(
+                        f.field,
+                        format!("{} must be one of {}, got '{name}'", f.field, quoted(names)),
+                    ));
+                }
+                true
+            }
+        };
+        if !stored {
+            return Err(internal_error(format!(
+                "the gain table's row {} does not match the field of Gains",
+                f.name
+            )));
+        }
+    }
+    g.validate().map_err(core_error)
+}
+
+/// `d[key]`, a sequence of exactly `out.len()` numbers, into `out`; otherwise a
+/// `ParameterError` naming `ctx.key` (the messages of [`get_fixed`]).
+fn get_numbers(d: &Bound<'_, PyDict>, ctx: &str, key: &str, out: &mut [f64]) -> PyResult<()> {
+    let field = format!("{ctx}.{key}");
+    let item = d
+        .get_item(key)?
+        .ok_or_else(|| parameter_error(format!("{field} is missing")))?;
+    let n = out.len();
+    let v: Vec<f64> = item
+        .extract()
+        .map_err(|_| parameter_error(format!("{field} must be a sequence of {n} numbers")))?;
+    if v.len() != n {
+        return Err(wrong_length(&field, n, v.len()));
+    }
+    out.copy_from_slice(&v);
+    Ok(())
 }
 
 pub fn trajectory(d: &Bound<'_, PyDict>) -> PyResult<AnyTrajectory> {

@@ -17,7 +17,9 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadctl_core::controller::guard::Input;
-use quadctl_core::controller::{AnyController, Controller, ControllerKind, Fault};
+use quadctl_core::controller::{
+    AnyController, Controller, ControllerKind, Fault, GainDefault, GainRange, GAIN_FIELDS,
+};
 use quadctl_core::dynamics::{self, External};
 use quadctl_core::{mixer, noise, RefSample, State, Trajectory};
 
@@ -492,46 +494,72 @@ fn vehicle_gains<'py>(
     gains_dict(py, &g)
 }
 
+/// Gains `g` as a dict with one key per gain of the core's table (`GAIN_FIELDS`): what
+/// `convert::gains` reads back.
 fn gains_dict<'py>(py: Python<'py>, g: &quadctl_core::Gains) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("centers", g.centers.to_vec())?;
-    for (k, v) in [
-        ("lam", g.lam),
-        ("kv", g.kv),
-        ("adapt", g.adapt),
-        ("sigma", g.sigma),
-        ("k_w", g.k_w),
-        ("rho_w", g.rho_w),
-        ("a_w", g.a_w),
-        ("k_n", g.k_n),
-        ("rho_n", g.rho_n),
-        ("a_n", g.a_n),
-        ("filter_wn", g.filter_wn),
-        ("filter_zeta", g.filter_zeta),
-        ("thrust_min_ratio", g.thrust_min_ratio),
-        ("bs_k1", g.bs_k1),
-        ("bs_k2", g.bs_k2),
-        ("bs_lambda", g.bs_lambda),
-        ("hinf_w1", g.hinf_w1),
-        ("hinf_w2", g.hinf_w2),
-        ("hinf_w3", g.hinf_w3),
-        ("hinf_wu", g.hinf_wu),
-        ("se3_kp_xy", g.se3_kp_xy),
-        ("se3_kp_z", g.se3_kp_z),
-        ("se3_kd_xy", g.se3_kd_xy),
-        ("se3_kd_z", g.se3_kd_z),
-        ("se3_kr", g.se3_kr),
-        ("se3_kw", g.se3_kw),
-        ("tilt_max", g.tilt_max),
-        ("adapt_sigma", g.adapt_sigma),
-        ("adapt_emod", g.adapt_emod),
-        ("w_max", g.w_max),
-        ("accel_ff", g.accel_ff),
-    ] {
-        d.set_item(k, v)?;
+    for f in GAIN_FIELDS {
+        match f.default {
+            GainDefault::Number(_) => d.set_item(f.name, g.get(f.name))?,
+            GainDefault::Numbers(_) => {
+                d.set_item(f.name, g.numbers(f.name).map(<[f64]>::to_vec))?
+            }
+            GainDefault::Name(_) => d.set_item(f.name, g.choice(f.name))?,
+        }
     }
-    d.set_item("network_inputs", g.network_inputs.name())?;
     Ok(d)
+}
+
+/// The core's gain table (`quadctl_core::controller::GAIN_FIELDS`), one dict per gain in the
+/// order of the fields of `Gains`: `name`, `field` (`"gains.<name>"`, as errors name it),
+/// `unit`, `doc`, `kind` (`"number"`, `"numbers"` or `"choice"`), `default` (a float, a list of
+/// `length` floats or a name), `range` (`"positive"`, `"non_negative"`, `"finite"`, `"within"`
+/// or `"one_of"`), `allowed` (the range in the words of the error), `lo`, `hi`, `hi_open` (for
+/// `"within"`, else `None`) and `choices` (for `"one_of"`, else `None`).
+#[pyfunction]
+fn gain_fields(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    let mut out = Vec::new();
+    for f in GAIN_FIELDS {
+        let d = PyDict::new(py);
+        d.set_item("name", f.name)?;
+        d.set_item("field", f.field)?;
+        d.set_item("unit", f.unit)?;
+        d.set_item("doc", f.doc)?;
+        match f.default {
+            GainDefault::Number(v) => {
+                d.set_item("kind", "number")?;
+                d.set_item("default", v)?;
+                d.set_item("length", py.None())?;
+            }
+            GainDefault::Numbers(v) => {
+                d.set_item("kind", "numbers")?;
+                d.set_item("default", v.to_vec())?;
+                d.set_item("length", v.len())?;
+            }
+            GainDefault::Name(v) => {
+                d.set_item("kind", "choice")?;
+                d.set_item("default", v)?;
+                d.set_item("length", py.None())?;
+            }
+        }
+        let (range, within, choices) = match f.range {
+            GainRange::Positive => ("positive", None, None),
+            GainRange::NonNegative => ("non_negative", None, None),
+            GainRange::Finite => ("finite", None, None),
+            GainRange::Within {
+                lo, hi, hi_open, ..
+            } => ("within", Some((lo, hi, hi_open)), None),
+            GainRange::OneOf(names) => ("one_of", None, Some(names.to_vec())),
+        };
+        d.set_item("range", range)?;
+        d.set_item("allowed", f.range.allowed())?;
+        d.set_item("lo", within.map(|w| w.0))?;
+        d.set_item("hi", within.map(|w| w.1))?;
+        d.set_item("hi_open", within.map(|w| w.2))?;
+        d.set_item("choices", choices)?;
+        out.push(d);
+    }
+    Ok(out)
 }
 
 /// Names of the controllers the core implements.
@@ -561,6 +589,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(controller_names, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(default_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(gain_fields, m)?)?;
     m.add_function(wrap_pyfunction!(vehicle_presets, m)?)?;
     m.add_function(wrap_pyfunction!(vehicle_gains, m)?)?;
     m.add_function(wrap_pyfunction!(_debug_panic, m)?)?;
