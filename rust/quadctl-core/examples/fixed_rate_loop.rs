@@ -192,6 +192,8 @@ fn fly<C: Clock>(args: &Args, clock: &C) -> Result<Run, String> {
     let flight = Flight {
         rate_hz: args.rate,
         duration: args.seconds,
+        // Example 4.1's steps that start within `--seconds`.
+        disturbances: quadctl_core::disturbance::Disturbances::paper_steps().until(args.seconds),
         ..Flight::paper_4_1()
     }
     .validate()

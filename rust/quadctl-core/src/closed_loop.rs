@@ -8,10 +8,10 @@ use core::ops::ControlFlow;
 use nalgebra::Vector3;
 
 use crate::controller::guard::check_inputs;
-use crate::controller::{Controller, Diagnostics, Fault};
+use crate::controller::{check_rate, Controller, Diagnostics, Fault};
 use crate::disturbance::Disturbances;
 use crate::dynamics::{attitude, EulerTrig, State};
-use crate::error::{finite, positive, CoreError};
+use crate::error::{positive, CoreError};
 use crate::math::round;
 use crate::params::QuadParams;
 use crate::plant::{Actuators, Plant, PlantConfig, PlantState, Sensors, StepInput};
@@ -42,15 +42,19 @@ pub struct Flight {
 }
 
 impl Flight {
+    /// Every rule a flight must satisfy, each checked here once for every way in (Rust, the
+    /// Python bindings, the scenario files): the parts' own ranges ([`QuadParams::validate`],
+    /// the trajectory's, [`Disturbances::validate`], [`PlantConfig::validate`]), the control
+    /// rate ([`check_rate`]), the duration, the substep count, and the rules across fields:
+    /// the motor lag against the RK4 sub-step, the number of control periods, every acting
+    /// disturbance step within the flight ([`Disturbances::check_onsets`]) and the initial
+    /// state finite and inside the flight envelope ([`ENVELOPE_FIELDS`]).
     pub fn validate(&self) -> Result<Self, CoreError> {
         self.params.validate()?;
         self.trajectory.validate()?;
         self.disturbances.validate()?;
-        positive("rate_hz", self.rate_hz)?;
+        check_rate(self.rate_hz)?;
         positive("duration", self.duration)?;
-        for v in self.initial_state.iter() {
-            finite("initial_state", *v)?;
-        }
         if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
             return Err(CoreError::OutOfRange {
                 field: "substeps",
@@ -68,6 +72,7 @@ impl Flight {
                 allowed: "such that 1 <= round(duration * rate_hz) <= 1e8",
             });
         }
+        self.disturbances.check_onsets(self.duration)?;
         if let Some(v) = check_envelope(&self.initial_state) {
             let (field, allowed) = ENVELOPE_FIELDS[v.index];
             return Err(CoreError::OutOfRange {
@@ -1033,6 +1038,46 @@ mod tests {
             trajectory: AnyTrajectory::Harmonic(harmonic),
             ..paper_4_1()
         };
-        assert_eq!(bad.validate().unwrap_err().field(), "trajectory.axis");
+        assert_eq!(bad.validate().unwrap_err().field(), "trajectory.z.rate");
+    }
+
+    #[test]
+    fn a_non_finite_initial_state_is_named_by_its_component() {
+        let mut lost = paper_4_1();
+        lost.initial_state[7] = f64::NAN;
+        let e = lost.validate().unwrap_err();
+        assert_eq!(e.field(), "initial_state.yd");
+        assert_eq!(
+            e.to_string(),
+            "initial_state.yd must be within +-100 m/s (the flight envelope), got NaN"
+        );
+    }
+
+    #[test]
+    fn an_acting_disturbance_must_start_within_the_flight() {
+        // Example 4.1's last step starts at 30 s: a 30 s flight still has it, a shorter one
+        // is refused (the step would never act), unless the step is zero.
+        assert!(Flight {
+            duration: 30.0,
+            ..paper_4_1()
+        }
+        .validate()
+        .is_ok());
+        let short = Flight {
+            duration: 29.5,
+            ..paper_4_1()
+        };
+        let e = short.validate().unwrap_err();
+        assert_eq!(e.field(), "disturbances.onset[psi]");
+        assert_eq!(
+            e.to_string(),
+            "disturbances.onset[psi] must be at most the duration (29.5 s), got 30"
+        );
+        let mut calm_yaw = short;
+        calm_yaw.disturbances.magnitude[5] = 0.0;
+        assert!(calm_yaw.validate().is_ok());
+        // `fly` refuses it too: nothing is flown.
+        let mut controller = rbfnn(&short);
+        assert_eq!(fly(&short, &mut controller, &mut Discard).unwrap_err(), e);
     }
 }

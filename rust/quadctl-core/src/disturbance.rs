@@ -3,14 +3,36 @@
 
 use nalgebra::Vector3;
 
-use crate::error::{finite, non_negative, CoreError};
+use crate::error::{finite, indexed_fields, non_negative, non_negative_in, CoreError};
 use crate::noise::standard_normal;
+
+/// The names of the six channels, in order: forces on x, y, z (N), torques on phi, theta, psi
+/// (N m).
+pub const CHANNELS: [&str; 6] = ["x", "y", "z", "phi", "theta", "psi"];
+
+/// What an error about one channel's step or noise names.
+const MAGNITUDE_FIELDS: [&str; 6] =
+    indexed_fields!("disturbances.magnitude"; "x", "y", "z", "phi", "theta", "psi");
+const ONSET_FIELDS: [&str; 6] =
+    indexed_fields!("disturbances.onset"; "x", "y", "z", "phi", "theta", "psi");
+const NOISE_SD_FIELDS: [&str; 6] =
+    indexed_fields!("noise.sd"; "x", "y", "z", "phi", "theta", "psi");
 
 /// Zero-mean Gaussian noise on the six channels: standard deviations (N, N m) and seed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NoiseConfig {
     pub sd: [f64; 6],
     pub seed: u64,
+}
+
+impl NoiseConfig {
+    /// Every standard deviation finite and `>= 0`.
+    pub fn validate(&self) -> Result<Self, CoreError> {
+        for (field, sd) in NOISE_SD_FIELDS.iter().zip(self.sd) {
+            non_negative(field, sd)?;
+        }
+        Ok(*self)
+    }
 }
 
 /// Six step channels `[D_xi_x, D_xi_y, D_xi_z, D_eta_1, D_eta_2, D_eta_3]` and optional noise.
@@ -32,15 +54,46 @@ impl Disturbances {
         }
     }
 
+    /// Magnitudes finite, onsets finite and `>= 0`, the noise's standard deviations too.
     pub fn validate(&self) -> Result<Self, CoreError> {
         for c in 0..6 {
-            finite("disturbances.magnitude", self.magnitude[c])?;
-            non_negative("disturbances.onset", self.onset[c])?;
-            if let Some(n) = &self.noise {
-                non_negative("noise.sd", n.sd[c])?;
-            }
+            finite(MAGNITUDE_FIELDS[c], self.magnitude[c])?;
+            non_negative_in(ONSET_FIELDS[c], self.onset[c], "finite and >= 0 s")?;
+        }
+        if let Some(n) = &self.noise {
+            n.validate()?;
         }
         Ok(*self)
+    }
+
+    /// These disturbances for a flight of `duration` s: the steps that would start after its
+    /// end removed (their magnitude zeroed), which [`check_onsets`](Self::check_onsets)
+    /// requires; such a flight flies as the longer one does up to `duration` (Example 4.1's
+    /// steps for a shorter flight: `Disturbances::paper_steps().until(10.0)`).
+    pub fn until(mut self, duration: f64) -> Self {
+        for c in 0..6 {
+            if self.onset[c] > duration {
+                self.magnitude[c] = 0.0;
+            }
+        }
+        self
+    }
+
+    /// Every step that acts (a nonzero magnitude) starts within a flight of `duration` s: a
+    /// later onset never acts, which is a mistake in the flight's description.
+    pub fn check_onsets(&self, duration: f64) -> Result<(), CoreError> {
+        for c in 0..6 {
+            if self.magnitude[c] != 0.0 && self.onset[c] > duration {
+                return Err(CoreError::AboveLimit {
+                    field: ONSET_FIELDS[c],
+                    value: self.onset[c],
+                    what: "the duration",
+                    limit: duration,
+                    unit: "s",
+                });
+            }
+        }
+        Ok(())
     }
 
     /// The noise (N, N m) of control period `k` on the six channels; zeros without noise.
@@ -87,6 +140,52 @@ mod tests {
         assert_eq!(m, Vector3::new(5.0, 0.0, 0.0));
         let (f, m) = d.at(40.0, &[0.0; 6]);
         assert_eq!((f, m), (Vector3::repeat(5.0), Vector3::repeat(5.0)));
+    }
+
+    #[test]
+    fn each_channel_is_named_with_its_range() {
+        let mut d = Disturbances::paper_steps();
+        d.onset[3] = -1.0;
+        let e = d.validate().unwrap_err();
+        assert_eq!(e.field(), "disturbances.onset[phi]");
+        assert_eq!(
+            e.to_string(),
+            "disturbances.onset[phi] must be finite and >= 0 s, got -1"
+        );
+        let mut d = Disturbances::paper_steps();
+        d.magnitude[5] = f64::NAN;
+        assert_eq!(
+            d.validate().unwrap_err().field(),
+            "disturbances.magnitude[psi]"
+        );
+        let mut sd = [1.0; 6];
+        sd[1] = -0.1;
+        let d = Disturbances {
+            noise: Some(NoiseConfig { sd, seed: 0 }),
+            ..Disturbances::default()
+        };
+        assert_eq!(d.validate().unwrap_err().field(), "noise.sd[y]");
+    }
+
+    #[test]
+    fn an_acting_step_must_start_within_the_flight() {
+        let d = Disturbances::paper_steps();
+        assert!(d.check_onsets(40.0).is_ok());
+        assert!(d.check_onsets(30.0).is_ok()); // an onset at the last sample still acts
+        let e = d.check_onsets(29.0).unwrap_err();
+        assert_eq!(e.field(), "disturbances.onset[psi]");
+        assert_eq!(
+            e.to_string(),
+            "disturbances.onset[psi] must be at most the duration (29 s), got 30"
+        );
+        let cut = d.until(12.0);
+        assert_eq!(cut.magnitude, [5.0, 0.0, 0.0, 5.0, 0.0, 0.0]);
+        assert_eq!(cut.onset, d.onset);
+        assert!(cut.check_onsets(12.0).is_ok());
+        // A channel without a step may have any onset.
+        let mut d = Disturbances::paper_steps();
+        d.magnitude[5] = 0.0;
+        assert!(d.check_onsets(29.0).is_ok());
     }
 
     #[test]

@@ -51,7 +51,7 @@ pub enum ActionMode {
 
 impl ActionMode {
     /// `"wrench"`, `"rotors"` or `"attitude"`.
-    pub fn name(self) -> &'static str {
+    pub const fn name(self) -> &'static str {
         match self {
             ActionMode::Wrench => "wrench",
             ActionMode::Rotors => "rotors",
@@ -59,10 +59,30 @@ impl ActionMode {
         }
     }
 
+    /// Every mode, in a stable order.
+    pub const ALL: [ActionMode; 3] = [ActionMode::Wrench, ActionMode::Rotors, ActionMode::Attitude];
+
+    /// The names of [`ALL`](Self::ALL), in order.
+    pub const NAMES: [&'static str; 3] = {
+        let mut out = [""; 3];
+        let mut i = 0;
+        while i < 3 {
+            out[i] = Self::ALL[i].name();
+            i += 1;
+        }
+        out
+    };
+
     pub fn from_name(name: &str) -> Option<Self> {
-        [ActionMode::Wrench, ActionMode::Rotors, ActionMode::Attitude]
-            .into_iter()
-            .find(|m| m.name() == name)
+        Self::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// The mode called `name`, or an error (field `action`) listing the modes.
+    pub fn named(name: &str) -> Result<Self, CoreError> {
+        Self::from_name(name).ok_or(CoreError::UnknownName {
+            field: "action",
+            names: &Self::NAMES,
+        })
     }
 }
 
@@ -83,6 +103,58 @@ pub struct RewardWeights {
     pub action: f64,
     /// The reward of the step that ends the episode by a crash (replaces the shaped reward).
     pub crash: f64,
+}
+
+impl RewardWeights {
+    /// The names of the weights, in the order of [`to_array`](Self::to_array).
+    pub const NAMES: [&'static str; 7] = [
+        "alive", "position", "velocity", "attitude", "rate", "action", "crash",
+    ];
+
+    /// What [`EpisodeConfig::validate`] names for each weight.
+    const FIELDS: [&'static str; 7] = [
+        "reward.alive",
+        "reward.position",
+        "reward.velocity",
+        "reward.attitude",
+        "reward.rate",
+        "reward.action",
+        "reward.crash",
+    ];
+
+    /// The weights in the order of [`NAMES`](Self::NAMES).
+    pub fn to_array(&self) -> [f64; 7] {
+        [
+            self.alive,
+            self.position,
+            self.velocity,
+            self.attitude,
+            self.rate,
+            self.action,
+            self.crash,
+        ]
+    }
+
+    /// Set the weight called `name` to `value`, or an error (field `reward`) listing the names.
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), CoreError> {
+        let weight = match name {
+            "alive" => &mut self.alive,
+            "position" => &mut self.position,
+            "velocity" => &mut self.velocity,
+            "attitude" => &mut self.attitude,
+            "rate" => &mut self.rate,
+            "action" => &mut self.action,
+            "crash" => &mut self.crash,
+            _ => {
+                return Err(CoreError::UnknownName {
+                    field: "reward",
+                    names: &Self::NAMES,
+                })
+            }
+        };
+        *weight = value;
+        Ok(())
+    }
 }
 
 impl Default for RewardWeights {
@@ -147,16 +219,7 @@ impl EpisodeConfig {
         }
         positive("max_position_error", self.max_position_error)?;
         positive("max_attitude", self.max_attitude)?;
-        let w = &self.reward;
-        for (field, v) in [
-            ("reward.alive", w.alive),
-            ("reward.position", w.position),
-            ("reward.velocity", w.velocity),
-            ("reward.attitude", w.attitude),
-            ("reward.rate", w.rate),
-            ("reward.action", w.action),
-            ("reward.crash", w.crash),
-        ] {
+        for (field, v) in RewardWeights::FIELDS.iter().zip(self.reward.to_array()) {
             crate::error::finite(field, v)?;
         }
         Ok(*self)
@@ -716,5 +779,28 @@ mod tests {
         assert_eq!(bad.validate().unwrap_err().field(), "reward.alive");
         assert_eq!(ActionMode::from_name("rotors"), Some(ActionMode::Rotors));
         assert_eq!(ActionMode::from_name("pid"), None);
+        assert_eq!(ActionMode::NAMES, ["wrench", "rotors", "attitude"]);
+        let e = ActionMode::named("pid").unwrap_err();
+        assert_eq!(e.field(), "action");
+        assert_eq!(
+            e.to_string(),
+            "action must be one of wrench, rotors, attitude"
+        );
+    }
+
+    #[test]
+    fn reward_weights_are_set_by_name() {
+        let mut w = RewardWeights::default();
+        for (i, name) in RewardWeights::NAMES.iter().enumerate() {
+            w.set(name, 100.0 + i as f64).unwrap();
+            assert_eq!(w.to_array()[i], 100.0 + i as f64, "{name}");
+            assert_eq!(RewardWeights::FIELDS[i], format!("reward.{name}"));
+        }
+        let e = w.set("speed", 1.0).unwrap_err();
+        assert_eq!(e.field(), "reward");
+        assert_eq!(
+            e.to_string(),
+            "reward must be one of alive, position, velocity, attitude, rate, action, crash"
+        );
     }
 }

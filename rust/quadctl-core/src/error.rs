@@ -12,10 +12,33 @@ pub enum CoreError {
         value: f64,
         allowed: &'static str,
     },
-    /// A structural problem: a wrong count, an unknown name.
+    /// A structural problem that [`WrongCount`](Self::WrongCount) and
+    /// [`UnknownName`](Self::UnknownName) do not say.
     Invalid {
         field: &'static str,
         reason: &'static str,
+    },
+    /// A number above a limit that another field sets: `field` must be at most `limit`, the
+    /// value of `what` in `unit` (a disturbance's onset and the flight's duration).
+    AboveLimit {
+        field: &'static str,
+        value: f64,
+        what: &'static str,
+        limit: f64,
+        unit: &'static str,
+    },
+    /// A list of `got` entries where `min..=max` of them (`what`) are needed.
+    WrongCount {
+        field: &'static str,
+        what: &'static str,
+        min: usize,
+        max: usize,
+        got: usize,
+    },
+    /// A name that is none of `names` (a binding adds the name it was given).
+    UnknownName {
+        field: &'static str,
+        names: &'static [&'static str],
     },
     /// A gain too large for the control rate: `gain * h` (or the quantity `what` built from
     /// it) must stay below `limit` for the discrete-time law to be stable at `rate_hz`.
@@ -34,6 +57,9 @@ impl CoreError {
         match self {
             CoreError::OutOfRange { field, .. }
             | CoreError::Invalid { field, .. }
+            | CoreError::AboveLimit { field, .. }
+            | CoreError::WrongCount { field, .. }
+            | CoreError::UnknownName { field, .. }
             | CoreError::TooFastForRate { field, .. } => field,
         }
     }
@@ -48,6 +74,41 @@ impl fmt::Display for CoreError {
                 allowed,
             } => write!(f, "{field} must be {allowed}, got {value}"),
             CoreError::Invalid { field, reason } => write!(f, "{field}: {reason}"),
+            CoreError::AboveLimit {
+                field,
+                value,
+                what,
+                limit,
+                unit,
+            } => write!(
+                f,
+                "{field} must be at most {what} ({limit} {unit}), got {value}"
+            ),
+            CoreError::WrongCount {
+                field,
+                what,
+                min,
+                max,
+                got,
+            } if min == max => write!(f, "{field} must have {min} {what}, got {got}"),
+            CoreError::WrongCount {
+                field,
+                what,
+                min,
+                max,
+                got,
+            } => write!(
+                f,
+                "{field} must have between {min} and {max} {what}, got {got}"
+            ),
+            CoreError::UnknownName { field, names } => {
+                write!(f, "{field} must be one of ")?;
+                for (i, name) in names.iter().enumerate() {
+                    let sep = if i == 0 { "" } else { ", " };
+                    write!(f, "{sep}{name}")?;
+                }
+                Ok(())
+            }
             CoreError::TooFastForRate {
                 field,
                 what,
@@ -92,6 +153,34 @@ pub fn non_negative(field: &'static str, value: f64) -> Result<f64, CoreError> {
     }
 }
 
+/// Check that `value` is finite and not negative; `allowed` says so with the unit
+/// (`"finite and >= 0 kg"`).
+pub fn non_negative_in(
+    field: &'static str,
+    value: f64,
+    allowed: &'static str,
+) -> Result<f64, CoreError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(CoreError::OutOfRange {
+            field,
+            value,
+            allowed,
+        })
+    }
+}
+
+/// The field names of a vector's components, `["prefix[0]", "prefix[1]", ...]` (or with
+/// channel names, `["noise.sd[x]", ...]`): an error about one component names it, in the
+/// `&'static str` that [`CoreError`] holds.
+macro_rules! indexed_fields {
+    ($prefix:literal; $($index:literal),+ $(,)?) => {
+        [$(concat!($prefix, "[", $index, "]")),+]
+    };
+}
+pub(crate) use indexed_fields;
+
 /// Check that `value` is finite.
 pub fn finite(field: &'static str, value: f64) -> Result<f64, CoreError> {
     if value.is_finite() {
@@ -116,5 +205,62 @@ mod tests {
         assert!(positive("x", f64::NAN).is_err());
         assert!(non_negative("x", 0.0).is_ok());
         assert!(finite("x", f64::INFINITY).is_err());
+        let e = non_negative_in("payload", -0.5, "finite and >= 0 kg").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "payload must be finite and >= 0 kg, got -0.5"
+        );
+        assert!(non_negative_in("payload", f64::INFINITY, "finite").is_err());
+    }
+
+    #[test]
+    fn messages_say_the_count_the_limit_and_the_names() {
+        let e = CoreError::WrongCount {
+            field: "trajectory.points",
+            what: "points",
+            min: 2,
+            max: 33,
+            got: 1,
+        };
+        assert_eq!(
+            e.to_string(),
+            "trajectory.points must have between 2 and 33 points, got 1"
+        );
+        let e = CoreError::WrongCount {
+            field: "trajectory.durations",
+            what: "values (one per segment)",
+            min: 2,
+            max: 2,
+            got: 1,
+        };
+        assert_eq!(
+            e.to_string(),
+            "trajectory.durations must have 2 values (one per segment), got 1"
+        );
+        let e = CoreError::AboveLimit {
+            field: "disturbances.onset[x]",
+            value: 50.0,
+            what: "the duration",
+            limit: 40.0,
+            unit: "s",
+        };
+        assert_eq!(
+            e.to_string(),
+            "disturbances.onset[x] must be at most the duration (40 s), got 50"
+        );
+        let e = CoreError::UnknownName {
+            field: "vehicle",
+            names: &["paper", "crazyflie"],
+        };
+        assert_eq!(e.field(), "vehicle");
+        assert_eq!(e.to_string(), "vehicle must be one of paper, crazyflie");
+    }
+
+    #[test]
+    fn indexed_fields_name_each_component() {
+        const F: [&str; 3] = indexed_fields!("wind.mean"; 0, 1, 2);
+        assert_eq!(F, ["wind.mean[0]", "wind.mean[1]", "wind.mean[2]"]);
+        const C: [&str; 2] = indexed_fields!("noise.sd"; "x", "y");
+        assert_eq!(C, ["noise.sd[x]", "noise.sd[y]"]);
     }
 }

@@ -987,6 +987,7 @@ mod tests {
                 ..Default::default()
             },
             duration: 10.0,
+            disturbances: Disturbances::paper_steps().until(10.0),
             ..Flight::paper_4_1()
         };
         // The ideal plant asked for more than its rotors make: speeds at and over the limit.
@@ -996,6 +997,7 @@ mod tests {
                 ..QuadParams::default()
             },
             duration: 12.0,
+            disturbances: Disturbances::paper_steps().until(12.0),
             ..Flight::paper_4_1()
         };
         let configs = [

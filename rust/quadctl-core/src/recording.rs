@@ -415,11 +415,13 @@ impl<S: RowStore> Recorder for ColumnsAndMetrics<'_, S> {
 mod tests {
     use super::*;
 
-    /// A flight of `steps` control periods (not validated: only its length matters here).
+    /// Example 4.1 over `steps` control periods, with the steps that start within them.
     fn flight_of(steps: u64) -> Flight {
+        let duration = steps as f64 / 1000.0;
         Flight {
             rate_hz: 1000.0,
-            duration: steps as f64 / 1000.0,
+            duration,
+            disturbances: crate::disturbance::Disturbances::paper_steps().until(duration),
             ..Flight::paper_4_1()
         }
     }

@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use crate::error::{finite, positive, CoreError};
+use crate::error::{finite, indexed_fields, positive, CoreError};
 use crate::math::sincos;
 
 /// One sample of a reference: `xi_r, xi_r_d, xi_r_dd` and `psi_r, psi_r_d, psi_r_dd`.
@@ -64,6 +64,23 @@ impl Axis {
         Self { offset, rate, a, b }
     }
 
+    /// What [`validate`](Self::validate) names: the four coefficients of one axis.
+    pub const FIELDS: [&'static str; 4] = ["axis.offset", "axis.rate", "axis.a", "axis.b"];
+
+    /// Every coefficient finite.
+    pub fn validate(&self) -> Result<Self, CoreError> {
+        self.check(&Self::FIELDS)
+    }
+
+    /// [`validate`](Self::validate), the errors naming `fields` (the axis's place in a
+    /// [`Harmonic`]).
+    fn check(&self, fields: &[&'static str; 4]) -> Result<Self, CoreError> {
+        for (field, v) in fields.iter().zip([self.offset, self.rate, self.a, self.b]) {
+            finite(field, v)?;
+        }
+        Ok(*self)
+    }
+
     /// Value and first two derivatives at `t` for angular rate `w`.
     #[inline]
     fn eval(&self, w: f64, c: f64, s: f64, t: f64) -> [f64; 3] {
@@ -97,12 +114,42 @@ impl Harmonic {
         }
     }
 
+    /// What [`validate`](Self::validate) names for each coefficient of the axes x, y, z, psi.
+    const AXIS_FIELDS: [[&'static str; 4]; 4] = [
+        [
+            "trajectory.x.offset",
+            "trajectory.x.rate",
+            "trajectory.x.a",
+            "trajectory.x.b",
+        ],
+        [
+            "trajectory.y.offset",
+            "trajectory.y.rate",
+            "trajectory.y.a",
+            "trajectory.y.b",
+        ],
+        [
+            "trajectory.z.offset",
+            "trajectory.z.rate",
+            "trajectory.z.a",
+            "trajectory.z.b",
+        ],
+        [
+            "trajectory.psi.offset",
+            "trajectory.psi.rate",
+            "trajectory.psi.a",
+            "trajectory.psi.b",
+        ],
+    ];
+
+    /// `omega` and every coefficient finite.
     pub fn validate(&self) -> Result<Self, CoreError> {
         finite("trajectory.omega", self.omega)?;
-        for ax in [&self.x, &self.y, &self.z, &self.psi] {
-            for v in [ax.offset, ax.rate, ax.a, ax.b] {
-                finite("trajectory.axis", v)?;
-            }
+        for (axis, fields) in [&self.x, &self.y, &self.z, &self.psi]
+            .into_iter()
+            .zip(&Self::AXIS_FIELDS)
+        {
+            axis.check(fields)?;
         }
         Ok(*self)
     }
@@ -127,6 +174,14 @@ impl Trajectory for Harmonic {
 /// Most segments a [`Waypoints`] path holds (a fixed size keeps the core allocation-free).
 pub const MAX_SEGMENTS: usize = 32;
 
+/// What [`Waypoints::new`] names for each point and each duration.
+const POINT_FIELDS: [&str; MAX_SEGMENTS + 1] = indexed_fields!("trajectory.points";
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16,
+    17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32);
+const DURATION_FIELDS: [&str; MAX_SEGMENTS] = indexed_fields!("trajectory.durations";
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
+    16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31);
+
 /// Straight segments between `(x, y, z, psi)` points, each flown rest-to-rest with the quintic
 /// time law `10u^3 - 15u^4 + 6u^5` (Example 4.2's line stretches).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -137,19 +192,26 @@ pub struct Waypoints {
 }
 
 impl Waypoints {
-    /// `points.len() == durations.len() + 1`, at most [`MAX_SEGMENTS`] segments, durations > 0.
+    /// The path through `points`: 2 to [`MAX_SEGMENTS`]` + 1` of them, every coordinate
+    /// finite, one duration per segment, each finite and `> 0` (s).
     pub fn new(points: &[[f64; 4]], durations: &[f64]) -> Result<Self, CoreError> {
-        let n = durations.len();
-        if n == 0 || n > MAX_SEGMENTS {
-            return Err(CoreError::Invalid {
-                field: "trajectory.durations",
-                reason: "needs between 1 and 32 segments",
+        if !(2..=MAX_SEGMENTS + 1).contains(&points.len()) {
+            return Err(CoreError::WrongCount {
+                field: "trajectory.points",
+                what: "points",
+                min: 2,
+                max: MAX_SEGMENTS + 1,
+                got: points.len(),
             });
         }
-        if points.len() != n + 1 {
-            return Err(CoreError::Invalid {
-                field: "trajectory.points",
-                reason: "needs exactly one more point than durations",
+        let n = points.len() - 1;
+        if durations.len() != n {
+            return Err(CoreError::WrongCount {
+                field: "trajectory.durations",
+                what: "values (one per segment)",
+                min: n,
+                max: n,
+                got: durations.len(),
             });
         }
         let mut w = Self {
@@ -159,12 +221,12 @@ impl Waypoints {
         };
         for (i, p) in points.iter().enumerate() {
             for v in p {
-                finite("trajectory.points", *v)?;
+                finite(POINT_FIELDS[i], *v)?;
             }
             w.points[i] = *p;
         }
         for (i, d) in durations.iter().enumerate() {
-            w.durations[i] = positive("trajectory.durations", *d)?;
+            w.durations[i] = positive(DURATION_FIELDS[i], *d)?;
         }
         Ok(w)
     }
@@ -291,5 +353,64 @@ mod tests {
         check_derivatives(&w, &[0.5, 2.0, 3.9, 4.1, 7.0]);
         assert!(Waypoints::new(&pts, &[1.0]).is_err());
         assert!(Waypoints::new(&pts, &[1.0, -1.0]).is_err());
+    }
+
+    #[test]
+    fn the_waypoint_rules_name_the_field_and_the_count() {
+        let p = [0.0; 4];
+        let field = |points: &[[f64; 4]], durations: &[f64]| {
+            let e = Waypoints::new(points, durations).unwrap_err();
+            (e.field(), e.to_string())
+        };
+        assert_eq!(
+            field(&[p], &[]),
+            (
+                "trajectory.points",
+                "trajectory.points must have between 2 and 33 points, got 1".into()
+            )
+        );
+        let many = [p; MAX_SEGMENTS + 2];
+        assert_eq!(
+            field(&many, &[1.0; MAX_SEGMENTS + 1]).0,
+            "trajectory.points"
+        );
+        assert!(Waypoints::new(&many[..MAX_SEGMENTS + 1], &[1.0; MAX_SEGMENTS]).is_ok());
+        assert_eq!(
+            field(&[p, p, p], &[1.0]),
+            (
+                "trajectory.durations",
+                "trajectory.durations must have 2 values (one per segment), got 1".into()
+            )
+        );
+        assert_eq!(field(&[p, p, p], &[1.0, 0.0]).0, "trajectory.durations[1]");
+        assert_eq!(
+            field(&[p, [0.0, f64::NAN, 0.0, 0.0], p], &[1.0, 1.0]).0,
+            "trajectory.points[1]"
+        );
+        let last = MAX_SEGMENTS - 1;
+        let mut durations = [1.0; MAX_SEGMENTS];
+        durations[last] = -1.0;
+        assert_eq!(
+            field(&many[..MAX_SEGMENTS + 1], &durations).0,
+            "trajectory.durations[31]"
+        );
+    }
+
+    #[test]
+    fn harmonic_coefficients_are_named_by_axis() {
+        let mut h = Harmonic::paper_4_1();
+        h.z.b = f64::INFINITY;
+        assert_eq!(h.validate().unwrap_err().field(), "trajectory.z.b");
+        h = Harmonic::paper_4_1();
+        h.psi.offset = f64::NAN;
+        assert_eq!(h.validate().unwrap_err().field(), "trajectory.psi.offset");
+        assert_eq!(
+            Axis::new(0.0, f64::NAN, 0.0, 0.0)
+                .validate()
+                .unwrap_err()
+                .field(),
+            "axis.rate"
+        );
+        assert!(Axis::new(1.0, 2.0, 3.0, 4.0).validate().is_ok());
     }
 }

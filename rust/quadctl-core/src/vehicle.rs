@@ -1,6 +1,7 @@
 //! Vehicle presets: the paper's quadrotor and real vehicles with their rotors and motors, with
 //! the sources of every number in `docs/vehicles.md`.
 
+use crate::error::CoreError;
 use crate::mixer::Layout;
 use crate::params::QuadParams;
 use crate::plant::Actuators;
@@ -114,9 +115,29 @@ pub const X500: Vehicle = Vehicle {
     }),
 };
 
+/// The names of [`PRESETS`], in order.
+pub const NAMES: [&str; PRESETS.len()] = {
+    let mut out = [""; PRESETS.len()];
+    let mut i = 0;
+    while i < PRESETS.len() {
+        out[i] = PRESETS[i].name;
+        i += 1;
+    }
+    out
+};
+
 /// The preset called `name`.
 pub fn preset(name: &str) -> Option<Vehicle> {
     PRESETS.iter().copied().find(|v| v.name == name)
+}
+
+/// The preset called `name`, or an error (field `vehicle`) listing the presets: the check of a
+/// preset name for every way in (Python, scenario files, the C ABI).
+pub fn named(name: &str) -> Result<Vehicle, CoreError> {
+    preset(name).ok_or(CoreError::UnknownName {
+        field: "vehicle",
+        names: &NAMES,
+    })
 }
 
 impl Vehicle {
@@ -147,6 +168,15 @@ mod tests {
         }
         assert_eq!(PAPER.params, QuadParams::default());
         assert!(preset("concorde").is_none());
+        assert_eq!(
+            NAMES,
+            ["paper", "crazyflie", "hummingbird", "px4-sih", "x500"]
+        );
+        assert_eq!(named("x500"), Ok(X500));
+        assert_eq!(
+            named("concorde").unwrap_err().to_string(),
+            "vehicle must be one of paper, crazyflie, hummingbird, px4-sih, x500"
+        );
         // Thrust-to-weight ratios of real-vehicles.md: Crazyflie 1.95, Hummingbird 10,
         // SIH 2.0, x500 1.7.
         for (v, expected) in [

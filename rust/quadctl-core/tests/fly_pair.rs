@@ -4,6 +4,7 @@
 
 use quadctl_core::closed_loop::{fly_pair, Recorder, Sample};
 use quadctl_core::controller::gain_rule::vehicle_gains;
+use quadctl_core::disturbance::Disturbances;
 use quadctl_core::plant::aero::{Air, Wind};
 use quadctl_core::plant::sensors::{SensorNoise, Sensors};
 use quadctl_core::trajectory::Harmonic;
@@ -87,9 +88,12 @@ fn flights() -> Vec<(Flight, ControllerKind, Gains)> {
                     }
                     _ => {}
                 }
+                let duration = [0.3, 0.25, 0.4][(n + variant) % 3];
                 let mut flight = Flight {
                     params: v.params,
-                    duration: [0.3, 0.25, 0.4][(n + variant) % 3],
+                    duration,
+                    // Example 4.1's steps start after these short flights end.
+                    disturbances: Disturbances::paper_steps().until(duration),
                     substeps: 1 + (variant % 2),
                     plant,
                     ..Flight::paper_4_1()

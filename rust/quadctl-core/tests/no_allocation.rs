@@ -58,7 +58,8 @@ fn allocations_during(f: impl FnOnce()) -> usize {
 fn paper_flight(trajectory: AnyTrajectory, noise: bool) -> Flight {
     let mut s0 = State::zeros();
     s0.as_mut_slice()[..6].copy_from_slice(&[0.45, 0.05, 0.45, 0.1, 0.1, 0.1]);
-    let mut disturbances = Disturbances::paper_steps();
+    // Example 4.1's steps that start within these 12 s.
+    let mut disturbances = Disturbances::paper_steps().until(12.0);
     if noise {
         disturbances.noise = Some(NoiseConfig {
             sd: [1.0; 6],

@@ -144,10 +144,12 @@ fn trajectory() -> impl Strategy<Value = Option<AnyTrajectory>> {
     ]
 }
 
+/// Disturbances whose onsets are shares of the flight's duration (most in `[0, 1]`: a step
+/// must start within the flight; [`flight`] scales them).
 fn disturbances() -> impl Strategy<Value = Disturbances> {
     (
         prop::array::uniform6(mostly(-6.0, 6.0)),
-        prop::array::uniform6(mostly(0.0, 0.2)),
+        prop::array::uniform6(mostly(0.0, 1.0)),
         prop::option::of((prop::array::uniform6(mostly(0.0, 2.0)), any::<u64>())),
     )
         .prop_map(|(magnitude, onset, noise)| Disturbances {
@@ -317,7 +319,10 @@ fn flight() -> impl Strategy<Value = (ControllerKind, Gains, Option<Flight>)> {
                     params: p,
                     trajectory,
                     initial_state: s0,
-                    disturbances: dist,
+                    disturbances: Disturbances {
+                        onset: dist.onset.map(|share| share * duration),
+                        ..dist
+                    },
                     uncertainty,
                     rate_hz,
                     substeps,

@@ -89,4 +89,28 @@ mod tests {
         let m = unsafe { CStr::from_ptr(quadctl_error_message(QUADCTL_ERR_BAD_RATE)) };
         assert!(m.to_str().unwrap().contains("rate_hz"));
     }
+
+    /// The messages state the core's rules: the preset names of `vehicle::named`, the range
+    /// of `controller::check_rate`, the controller names of `ControllerKind`.
+    #[test]
+    fn messages_state_the_cores_rules() {
+        use quadctl_core::controller::check_rate;
+        use quadctl_core::{vehicle, ControllerKind};
+        let message = |code| {
+            let m = unsafe { CStr::from_ptr(quadctl_error_message(code)) };
+            m.to_str().unwrap().to_string()
+        };
+        let vehicles = message(QUADCTL_ERR_UNKNOWN_VEHICLE);
+        assert!(
+            vehicles.ends_with(&format!("({})", vehicle::NAMES.join(", "))),
+            "{vehicles}"
+        );
+        let rule = check_rate(0.0).unwrap_err().to_string();
+        let bad_rate = message(QUADCTL_ERR_BAD_RATE);
+        assert!(rule.starts_with(&bad_rate), "{rule} / {bad_rate}");
+        let controllers = message(QUADCTL_ERR_UNKNOWN_CONTROLLER);
+        for kind in &ControllerKind::ALL[..4] {
+            assert!(controllers.contains(kind.name()), "{controllers}");
+        }
+    }
 }

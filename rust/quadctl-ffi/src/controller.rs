@@ -110,6 +110,8 @@ fn doubles<const N: usize>(p: *const f64) -> Result<*const [f64; N], c_int> {
     }
 }
 
+/// The code of a configuration the core refused: the control rate (field `rate_hz`, checked by
+/// `controller::check_rate`) or anything else of the vehicle or the gains.
 fn config_error(e: &CoreError) -> c_int {
     if e.field() == "rate_hz" {
         QUADCTL_ERR_BAD_RATE
@@ -195,12 +197,12 @@ unsafe fn init(
         Some(v) => Some(v),
         None => unsafe { names::read(vehicle) },
     };
-    let Some(v) = vehicle_name.and_then(vehicle::preset) else {
+    // The core's checks, as for every other way in: the preset name (`vehicle::named`), then
+    // in the gain rule the control rate (`controller::check_rate`, reported as
+    // QUADCTL_ERR_BAD_RATE) and the vehicle.
+    let Some(Ok(v)) = vehicle_name.map(vehicle::named) else {
         return QUADCTL_ERR_UNKNOWN_VEHICLE;
     };
-    if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return QUADCTL_ERR_BAD_RATE;
-    }
     // The gain rule for the vehicle (the paper's gains for the paper's vehicle), and the
     // vehicle's rotors for the allocation, as `quadctl.Controller(name, vehicle=...)` does.
     let gains = match gain_rule::vehicle_gains(kind, &v.params, v.actuators.as_ref(), rate_hz) {

@@ -96,6 +96,7 @@ pub fn vehicle_gains(
     actuators: Option<&Actuators>,
     rate_hz: f64,
 ) -> Result<Gains, CoreError> {
+    let rate_hz = super::check_rate(rate_hz)?;
     let paper = Gains::default();
     let Some(act) = actuators else {
         return Ok(paper);
@@ -162,6 +163,19 @@ mod tests {
         };
         let e = vehicle_gains(ControllerKind::RbfnnIntSmc, &heavy, Some(&act), 500.0).unwrap_err();
         assert_eq!(e.field(), "actuators.omega_max");
+    }
+
+    #[test]
+    fn the_rate_is_checked_for_every_vehicle() {
+        for v in [PAPER, CRAZYFLIE] {
+            for rate in [0.0, -500.0, f64::NAN, f64::INFINITY] {
+                let e = vehicle_gains(ControllerKind::Se3, &v.params, v.actuators.as_ref(), rate)
+                    .unwrap_err();
+                let rule = super::super::check_rate(rate).unwrap_err();
+                assert_eq!(e.to_string(), rule.to_string());
+                assert_eq!(e.field(), "rate_hz");
+            }
+        }
     }
 
     #[test]

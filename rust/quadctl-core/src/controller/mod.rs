@@ -224,6 +224,13 @@ pub enum AnyController {
     Se3(Se3),
 }
 
+/// The control rate `rate_hz` (Hz) of a controller and of the flight it flies: finite and
+/// `> 0`. The one check of it, for every way in (a flight, a controller, the gain rule, the C
+/// ABI).
+pub fn check_rate(rate_hz: f64) -> Result<f64, CoreError> {
+    crate::error::positive("rate_hz", rate_hz)
+}
+
 impl AnyController {
     /// Build controller `kind` for `params` and `gains`, running at `rate_hz`, for the paper's
     /// ideal actuation (no allocation).
@@ -248,7 +255,7 @@ impl AnyController {
     ) -> Result<Self, CoreError> {
         let params = params.validate()?;
         let gains = gains.validate()?;
-        let rate_hz = crate::error::positive("rate_hz", rate_hz)?;
+        let rate_hz = check_rate(rate_hz)?;
         let actuators = actuators.map(|a| a.validate()).transpose()?;
         gains.check_rate(rate_hz, kind != ControllerKind::Se3)?;
         Ok(match kind {

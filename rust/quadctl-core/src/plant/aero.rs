@@ -10,7 +10,7 @@
 
 use nalgebra::Vector3;
 
-use crate::error::{finite, non_negative, positive, CoreError};
+use crate::error::{finite, non_negative_in, positive, CoreError};
 use crate::math::{exp, sqrt};
 use crate::noise::standard_normal;
 
@@ -25,10 +25,12 @@ pub struct Wind {
 }
 
 impl Wind {
+    /// The mean finite, the gusts' standard deviations finite and `>= 0`, their correlation
+    /// time finite and `> 0`.
     pub fn validate(&self) -> Result<Self, CoreError> {
         for c in 0..3 {
             finite("wind.mean", self.mean[c])?;
-            non_negative("wind.gust_sd", self.gust_sd[c])?;
+            non_negative_in("wind.gust_sd", self.gust_sd[c], "finite and >= 0 m/s")?;
         }
         positive("wind.gust_time", self.gust_time)?;
         Ok(*self)
@@ -70,14 +72,14 @@ impl Air {
     /// Drag coefficients finite and `>= 0`; wind needs drag to act through.
     pub fn validate(&self) -> Result<Self, CoreError> {
         for d in self.drag {
-            non_negative("drag", d)?;
+            non_negative_in("drag", d, "finite and >= 0 N s/m on every axis")?;
         }
         if let Some(w) = &self.wind {
             w.validate()?;
             if self.drag.iter().all(|d| *d == 0.0) {
                 return Err(CoreError::Invalid {
                     field: "wind",
-                    reason: "wind acts on the vehicle through drag; set a drag coefficient > 0",
+                    reason: "acts through drag: set a drag coefficient > 0 on some axis",
                 });
             }
         }
@@ -165,5 +167,34 @@ mod tests {
             wind: None,
         };
         assert_eq!(bad.validate().unwrap_err().field(), "drag");
+        assert_eq!(
+            calm_with_wind.validate().unwrap_err().to_string(),
+            "wind: acts through drag: set a drag coefficient > 0 on some axis"
+        );
+    }
+
+    #[test]
+    fn gusts_are_checked_with_their_units() {
+        let wind = Wind {
+            mean: [1.0, 0.0, 0.0],
+            gust_sd: [0.0, -0.5, 0.0],
+            gust_time: 1.0,
+            seed: 0,
+        };
+        assert_eq!(
+            wind.validate().unwrap_err().to_string(),
+            "wind.gust_sd must be finite and >= 0 m/s, got -0.5"
+        );
+        let slow = Wind {
+            gust_sd: [0.0; 3],
+            gust_time: 0.0,
+            ..wind
+        };
+        assert_eq!(slow.validate().unwrap_err().field(), "wind.gust_time");
+        let lost = Wind {
+            mean: [f64::NAN, 0.0, 0.0],
+            ..slow
+        };
+        assert_eq!(lost.validate().unwrap_err().field(), "wind.mean");
     }
 }

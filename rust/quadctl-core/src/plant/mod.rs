@@ -21,7 +21,7 @@ pub use sensors::{SensorNoise, Sensors};
 use nalgebra::{SVector, Vector3};
 
 use crate::dynamics::{velocity, Drag, EulerTrig, External, HeldInput, StageSines, State};
-use crate::error::{non_negative, CoreError};
+use crate::error::{non_negative_in, CoreError};
 use crate::integrator::{rk4_substeps_staged, rk4_substeps_staged_pair, Stage, StagedRhs};
 use crate::params::QuadParams;
 
@@ -52,7 +52,7 @@ impl PlantConfig {
                 });
             }
         }
-        non_negative("payload", self.payload)?;
+        non_negative_in("payload", self.payload, "finite and >= 0 kg")?;
         self.air.validate()?;
         self.sensors.validate()?;
         Ok(*self)

@@ -5,8 +5,7 @@
 //! c mod 6)`, with `n` the counter-based standard normal of [`standard_normal`].
 
 use crate::dynamics::State;
-use crate::error::non_negative;
-use crate::error::CoreError;
+use crate::error::{indexed_fields, non_negative, CoreError};
 use crate::noise::standard_normal;
 
 /// Measurement noise: standard deviation of each state component (its own unit) and seed.
@@ -25,11 +24,16 @@ pub struct Sensors {
     pub delay: bool,
 }
 
+/// What [`Sensors::validate`] names for each state component's noise.
+const NOISE_SD_FIELDS: [&str; 12] =
+    indexed_fields!("sensors.noise_sd"; 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11);
+
 impl Sensors {
+    /// Every standard deviation finite and `>= 0`.
     pub fn validate(&self) -> Result<Self, CoreError> {
         if let Some(n) = &self.noise {
-            for v in n.sd {
-                non_negative("sensors.noise_sd", v)?;
+            for (field, v) in NOISE_SD_FIELDS.iter().zip(n.sd) {
+                non_negative(field, v)?;
             }
         }
         Ok(*self)
@@ -82,5 +86,21 @@ mod tests {
         assert_eq!(m[11], 11.0 + 0.2 * standard_normal(5, 15, 5));
         assert_eq!(m[0], 0.0);
         assert_eq!(noisy.measure(7, &now, &before), m);
+    }
+
+    #[test]
+    fn each_noise_component_is_named() {
+        let mut sd = [0.0; 12];
+        sd[10] = -0.1;
+        let bad = Sensors {
+            noise: Some(SensorNoise { sd, seed: 0 }),
+            delay: false,
+        };
+        let e = bad.validate().unwrap_err();
+        assert_eq!(e.field(), "sensors.noise_sd[10]");
+        assert_eq!(
+            e.to_string(),
+            "sensors.noise_sd[10] must be finite and >= 0, got -0.1"
+        );
     }
 }
