@@ -195,7 +195,7 @@ def test_actions_are_clipped_and_bad_configurations_are_refused():
         QuadEnv("hover", action="torques")
     with pytest.raises(quadctl.ParameterError, match="whole multiple of policy_rate_hz"):
         QuadEnv("hover", policy_rate_hz=300.0)
-    with pytest.raises(quadctl.ParameterError, match="reward has no weight 'speed'"):
+    with pytest.raises(quadctl.ParameterError, match=r"reward must be one of alive, position, .*, got 'speed'"):
         QuadEnv("hover", reward={"speed": 1.0})
     with pytest.raises(quadctl.ParameterError, match="max_tilt"):
         QuadEnv("hover", max_tilt=2.0)

@@ -395,8 +395,8 @@ BAD_FILES = [
         "params.m = -0.74 is invalid: QuadParams.m must be finite and > 0",
     ),
     ("zero inertia", _edit("m = 0.74", "ixx = 0"), "params.ixx = 0"),
-    ("zero rate_hz", _edit("rate_hz = 1000.0", "rate_hz = 0"), "rate_hz = 0 must be > 0"),
-    ("negative duration", _edit("duration = 40.0", "duration = -1"), "duration = -1 must be > 0"),
+    ("zero rate_hz", _edit("rate_hz = 1000.0", "rate_hz = 0"), "rate_hz = 0 must be finite and > 0"),
+    ("negative duration", _edit("duration = 40.0", "duration = -1"), "duration = -1 must be finite and > 0"),
     ("zero substeps", _edit("substeps = 1", "substeps = 0"), "substeps = 0 must be an integer in [1, 1000]"),
     ("too many samples", _edit("rate_hz = 1000.0", "rate_hz = 1e7"), "duration * rate_hz"),
     (
@@ -404,7 +404,7 @@ BAD_FILES = [
         _edit("onset = 5.0 }", "onset = 50 }"),
         "disturbances.x.onset = 50 must be at most the duration (40 s)",
     ),
-    ("negative onset", _edit("onset = 30.0 }", "onset = -1.0 }"), "disturbances.psi.onset = -1 must be >= 0"),
+    ("negative onset", _edit("onset = 30.0 }", "onset = -1.0 }"), "disturbances.psi.onset = -1 must be finite and >= 0 s"),
     (
         "wrong vector length",
         _edit("position = [0.45, 0.05, 0.45]", "position = [0.45, 0.05]"),
@@ -424,7 +424,7 @@ BAD_FILES = [
     (
         "waypoints with mismatched durations",
         _waypoints("durations = [5.0, 5.0]", "durations = [5.0]"),
-        "trajectory.durations = [5] must have one value per segment",
+        "trajectory.durations = [5] must have 2 values (one per segment), got 1",
     ),
     ("waypoint of 3 values", _waypoints("[0, 0, 1, 0]", "[0, 0, 1]"), "trajectory.points[1] = [0, 0, 1] must have 4"),
     (
@@ -433,19 +433,19 @@ BAD_FILES = [
             "points = [[0, 0, 0, 0], [0, 0, 1, 0], [1, 0, 1, 0]]\ndurations = [5.0, 5.0]",
             "points = [[0, 0, 0, 0]]\ndurations = []",
         ),
-        "trajectory.points = [[0, 0, 0, 0]] needs at least 2 points",
+        "trajectory.points = [[0, 0, 0, 0]] must have between 2 and 33 points, got 1",
     ),
     (
         "zero segment duration",
         _waypoints("durations = [5.0, 5.0]", "durations = [5.0, 0.0]"),
-        "trajectory.durations[1] = 0 must be > 0",
+        "trajectory.durations[1] = 0 must be finite and > 0",
     ),
     (
         "noise sd negative",
         _edit("[params]", "[noise]\nsd = [1, 1, 1, -1, 1, 1]\n\n[params]"),
-        "noise.sd[3] = -1 must be >= 0",
+        "noise.sd[3] = -1 must be finite and >= 0",
     ),
-    ("noise sd single negative", _edit("[params]", "[noise]\nsd = -0.5\n\n[params]"), "noise.sd = -0.5 must be >= 0"),
+    ("noise sd single negative", _edit("[params]", "[noise]\nsd = -0.5\n\n[params]"), "noise.sd = -0.5 must be finite and >= 0"),
     (
         "noise sd wrong length",
         _edit("[params]", "[noise]\nsd = [1, 1, 1]\n\n[params]"),
@@ -575,7 +575,7 @@ def test_real_vehicle_scenarios_round_trip(name):
 
 
 BAD_VEHICLES = [
-    ("unknown preset", '[vehicle]\npreset = "blimp"\n', 'vehicle.preset = "blimp" is not a vehicle preset'),
+    ("unknown preset", '[vehicle]\npreset = "blimp"\n', 'vehicle.preset = "blimp" must be one of paper, crazyflie, hummingbird, px4-sih, x500, got \'blimp\''),
     (
         "params beside vehicle",
         CF + "[params]\nm = 1.0\n",
@@ -584,7 +584,7 @@ BAD_VEHICLES = [
     (
         "negative payload",
         CF + "payload = -0.01\n",
-        "vehicle.payload = -0.01 must be >= 0 kg",
+        "vehicle.payload = -0.01 must be finite and >= 0 kg",
     ),
     ("unknown vehicle key", CF + "mass = 1.0\n", "unknown key vehicle.mass"),
     (
@@ -608,16 +608,16 @@ BAD_VEHICLES = [
         "raise substeps",
     ),
     ("wind without drag", "[air]\n[air.wind]\nmean = [1.0, 0.0, 0.0]\n", "air.wind acts through drag"),
-    ("negative drag", "[air]\ndrag = [0.1, -0.1, 0.0]\n", "air.drag = [0.1, -0.1, 0] must be >= 0"),
+    ("negative drag", "[air]\ndrag = [0.1, -0.1, 0.0]\n", "air.drag = [0.1, -0.1, 0] must be finite and >= 0 N s/m"),
     (
         "bad gust time",
         "[air]\ndrag = [0.1, 0.1, 0.1]\n[air.wind]\ngust_time = 0.0\n",
-        "air.wind.gust_time = 0 must be > 0",
+        "air.wind.gust_time = 0 must be finite and > 0",
     ),
     (
         "negative sensor noise",
         "[sensors]\nposition = [0.1, -0.1, 0.0]\n",
-        "sensors.position[1] = -0.1 must be >= 0",
+        "sensors.position[1] = -0.1 must be finite and >= 0",
     ),
     ("sensor delay not a bool", "[sensors]\ndelay = 1\n", "sensors.delay = 1 must be true or false"),
 ]

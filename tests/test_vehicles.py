@@ -103,8 +103,8 @@ def test_scenario_replace_vehicle_sets_params_and_actuators():
 @pytest.mark.parametrize(
     ("changes", "match"),
     [
-        ({"payload": -0.1}, r"Scenario\.payload must be >= 0 kg"),
-        ({"drag": (0.1, -0.1, 0.0)}, r"Scenario\.drag must be >= 0 N s/m"),
+        ({"payload": -0.1}, r"Scenario\.payload must be finite and >= 0 kg"),
+        ({"drag": (0.1, -0.1, 0.0)}, r"Scenario\.drag must be finite and >= 0 N s/m"),
         ({"wind": quadctl.Wind(mean=(1.0, 0.0, 0.0))}, r"Scenario\.wind acts through drag"),
         (
             {"actuators": Actuators(omega_max=1000.0, motor_tau=1e-4)},
@@ -121,11 +121,11 @@ def test_bad_plant_options_name_the_field(changes, match):
 @pytest.mark.parametrize(
     ("cls", "kwargs", "match"),
     [
-        (quadctl.Wind, {"gust_sd": (1.0, -1.0, 0.0)}, r"Wind\.gust_sd must be >= 0"),
-        (quadctl.Wind, {"gust_time": 0.0}, r"Wind\.gust_time must be > 0"),
+        (quadctl.Wind, {"gust_sd": (1.0, -1.0, 0.0)}, r"Wind\.gust_sd must be finite and >= 0 m/s"),
+        (quadctl.Wind, {"gust_time": 0.0}, r"Wind\.gust_time must be finite and > 0"),
         (quadctl.Wind, {"seed": -1}, r"Wind\.seed must be in \[0, 2\^64\)"),
         (quadctl.Sensors, {"noise_sd": (0.1,) * 11}, r"Sensors\.noise_sd must have 12 values"),
-        (quadctl.Sensors, {"noise_sd": (-0.1,) * 12}, r"Sensors\.noise_sd\[0\] must be >= 0"),
+        (quadctl.Sensors, {"noise_sd": (-0.1,) * 12}, r"Sensors\.noise_sd\[0\] must be finite and >= 0"),
         (quadctl.Sensors, {"delay": 1}, r"Sensors\.delay must be true or false"),
     ],
 )

@@ -6,7 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 from .params import Gains, QuadParams
-from .scenario import Harmonic, Scenario, Waypoints
+from .scenario import Harmonic, Scenario, Sensors, Waypoints, Wind
 
 __all__ = ["flight_config", "gains_config", "params_config"]
 
@@ -56,12 +56,18 @@ def flight_config(s: Scenario) -> dict[str, Any]:
 
 
 def _wind_config(s: Scenario) -> dict[str, Any]:
-    w = s.wind
-    assert w is not None
-    return {"mean": list(w.mean), "gust_sd": list(w.gust_sd), "gust_time": w.gust_time, "seed": w.seed}
+    assert s.wind is not None
+    return wind_config(s.wind)
 
 
 def _sensors_config(s: Scenario) -> dict[str, Any]:
-    m = s.sensors
-    assert m is not None
+    assert s.sensors is not None
+    return sensors_config(s.sensors)
+
+
+def wind_config(w: Wind) -> dict[str, Any]:
+    return {"mean": list(w.mean), "gust_sd": list(w.gust_sd), "gust_time": w.gust_time, "seed": w.seed}
+
+
+def sensors_config(m: Sensors) -> dict[str, Any]:
     return {"noise_sd": None if m.noise_sd is None else list(m.noise_sd), "seed": m.seed, "delay": m.delay}

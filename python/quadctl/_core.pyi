@@ -30,6 +30,12 @@ LAYOUTS: tuple[str, ...]
 """Rotor layouts (``"+"``, ``"x"``)."""
 NETWORK_INPUTS: tuple[str, ...]
 """Values of ``Gains.network_inputs``."""
+CHANNELS: tuple[str, ...]
+"""The six disturbance/noise channels, ``("x", "y", "z", "phi", "theta", "psi")``."""
+ACTION_MODES: tuple[str, ...]
+"""What a gym action commands (``episode::ActionMode::NAMES``): ``"wrench"``, ``"rotors"``, ``"attitude"``."""
+VEHICLES: tuple[str, ...]
+"""The names of the vehicle presets (``vehicle::NAMES``)."""
 
 _Vec = Sequence[float] | npt.NDArray[np.float64]
 _Config = dict[str, Any]
@@ -66,6 +72,35 @@ def validate_gains(gains: _Config) -> None:
 
 def validate_actuators(actuators: _Config) -> None:
     """The ranges of ``Actuators`` (error ``field``: ``"actuators.<name>"``)."""
+
+def validate_axis(axis: _Vec) -> None:
+    """The ranges of one harmonic ``Axis`` ``[offset, rate, a, b]`` (error ``field``: ``"axis.<name>"``)."""
+
+def validate_trajectory(trajectory: _Config) -> None:
+    """The rules of a ``Harmonic`` or ``Waypoints`` trajectory (error ``field``: ``"trajectory.x.a"``,
+    ``"trajectory.points"``, ``"trajectory.durations[1]"``, ...)."""
+
+def validate_disturbances(disturbances: _Config) -> None:
+    """The ranges of the steps ``magnitude``, ``onset`` (error ``field``: ``"disturbances.onset[x]"``, ...)."""
+
+def validate_noise(noise: _Config) -> None:
+    """The ranges of the force/torque noise ``sd``, ``seed`` (error ``field``: ``"noise.sd[x]"``, ...)."""
+
+def validate_wind(wind: _Config) -> None:
+    """The ranges of ``Wind`` (error ``field``: ``"wind.<name>"``)."""
+
+def validate_sensors(sensors: _Config) -> None:
+    """The ranges of ``Sensors`` (error ``field``: ``"sensors.noise_sd[<index>]"``)."""
+
+def validate_rate(rate_hz: float) -> float:
+    """``rate_hz`` if it is a valid control rate (``controller::check_rate``; error ``field``: ``"rate_hz"``)."""
+
+def vehicle_preset(name: str) -> dict[str, Any]:
+    """The preset called ``name`` as ``vehicle_presets`` gives it; else a ``ParameterError`` (``field``:
+    ``"vehicle"``) listing the presets."""
+
+def default_reward_weights() -> dict[str, float]:
+    """The default reward weights of ``Episodes`` by name (``RewardWeights::default``)."""
 
 def simulate(
     flight: _Config, gains: _Config, controller: str, record_every: int | None = 1, metrics: _Config | None = None

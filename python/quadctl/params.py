@@ -3,42 +3,53 @@
 Both are frozen dataclasses: a scenario carries one of each, and a modified copy is made with
 ``dataclasses.replace`` (or :meth:`Scenario.replace`). Every field is validated on construction,
 so a bad value fails where it is written, with the field's name and its allowed range.
+
+Where the rules live: every range and every rule across fields is the Rust core's (the
+``validate`` functions of ``quadctl-core``, which Rust programs, the C ABI and Python all go
+through). Python checks only what the core cannot see, the Python types (:func:`check_real`),
+and asks the core for the rest (:func:`check_with_the_core`), naming the field as the caller
+wrote it.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 from . import _core
 from .errors import ParameterError
 
-__all__ = ["QuadParams", "Gains", "check_positive", "check_finite", "check_with_the_core"]
+__all__ = ["QuadParams", "Gains", "check_real", "check_finite", "check_with_the_core"]
+
+
+def check_real(owner: str, name: str, value: object) -> float:
+    """``value`` as a float if it is a real number: an ``int``, a ``float``, a numpy integer or
+    float of any width (``numbers.Real``), not a ``bool``, a string or a complex number; else
+    raise naming ``owner.name``. Its range is the core's to check. An integer too large for a
+    float becomes an infinity of its sign, which the core refuses with its range."""
+    field = f"{owner}.{name}" if owner else name
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(f"{field} must be a real number, got {type(value).__name__}", field)
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
 
 
 def check_finite(owner: str, name: str, value: object) -> float:
     """Return ``value`` as a float, or raise naming ``owner.name`` if it is not a finite number."""
-    field = f"{owner}.{name}"
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{field} must be a real number, got {type(value).__name__}", field)
-    value = float(value)
+    value = check_real(owner, name, value)
     if not math.isfinite(value):
-        raise ParameterError(f"{field} must be finite, got {value!r}", field)
+        raise ParameterError(f"{owner}.{name} must be finite, got {value!r}", f"{owner}.{name}")
     return value
 
 
-def check_positive(owner: str, name: str, value: object) -> float:
-    """Return ``value`` as a float, or raise naming ``owner.name`` unless it is finite and > 0."""
-    value = check_finite(owner, name, value)
-    if value <= 0.0:
-        raise ParameterError(f"{owner}.{name} must be > 0, got {value!r}", f"{owner}.{name}")
-    return value
-
-
-def check_with_the_core(owner: str, prefix: str, check: Callable[[dict[str, object]], None], config: dict) -> None:
-    """Run the core's range check ``check`` (``_core.validate_params``, ...) on ``config``; its
-    error, about field ``prefix.name``, is raised again as ``owner.name`` (``QuadParams.m``)."""
+def check_with_the_core(owner: str, prefix: str, check: Callable[[object], object], config: object) -> None:
+    """Run the core's check ``check`` (``_core.validate_params``, ...) on ``config``; its error,
+    about field ``prefix.name``, is raised again as ``owner.name`` (``QuadParams.m``) with the
+    core's reason (the range)."""
     try:
         check(config)
     except ParameterError as exc:
@@ -69,8 +80,9 @@ class QuadParams:
     omega_max: float = 1200.0
 
     def __post_init__(self) -> None:
+        """Types here; the ranges are the core's (``QuadParams::validate``)."""
         for f in fields(self):
-            object.__setattr__(self, f.name, check_finite("QuadParams", f.name, getattr(self, f.name)))
+            object.__setattr__(self, f.name, check_real("QuadParams", f.name, getattr(self, f.name)))
         check_with_the_core("QuadParams", "params", _core.validate_params, self.as_dict())
 
     def as_dict(self) -> dict[str, float]:

@@ -5,6 +5,11 @@ trajectory, the initial state, the disturbances, the model uncertainty, the nois
 rate and the duration. It is immutable; :meth:`Scenario.replace` derives a modified copy.
 The paper's examples ship as TOML files (see ``docs/scenarios.md``) and are loaded with
 :func:`quadctl.scenario`.
+
+Each dataclass checks the types of its fields here and asks the Rust core for every range and
+every rule across fields (``quadctl._core.validate_*``, the ``validate`` functions that Rust
+programs and the C ABI go through too); the error names the field as it is written here
+(``Disturbances.onset[x]``, ``Scenario.disturbances.onset[x]``).
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from typing import Union
 
 from . import _core
 from .errors import ParameterError
-from .params import Gains, QuadParams, check_finite, check_positive
+from .params import Gains, QuadParams, check_real, check_with_the_core
 from .vehicles import Actuators, Vehicle
 
 __all__ = [
@@ -33,8 +38,9 @@ __all__ = [
     "control_periods",
 ]
 
-CHANNELS = ("x", "y", "z", "phi", "theta", "psi")
-"""The six disturbance/noise channels: forces on x, y, z (N), torques on phi, theta, psi (N m)."""
+CHANNELS: tuple[str, ...] = _core.CHANNELS
+"""The six disturbance/noise channels (the core's ``disturbance::CHANNELS``): forces on x, y, z
+(N), torques on phi, theta, psi (N m)."""
 
 
 def control_periods(duration: float, rate_hz: float) -> int:
@@ -49,10 +55,11 @@ def control_periods(duration: float, rate_hz: float) -> int:
 
 
 def _vector(owner: str, name: str, value: object, n: int) -> tuple[float, ...]:
+    """``value`` as ``n`` floats (the fixed-size array the core reads): its type and length."""
     field = f"{owner}.{name}"
     if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
         raise ParameterError(f"{field} must be a sequence of {n} numbers", field)
-    out = tuple(check_finite(owner, name, v) for v in value)  # type: ignore[union-attr]
+    out = tuple(check_real(owner, name, v) for v in value)  # type: ignore[union-attr]
     if len(out) != n:
         raise ParameterError(f"{field} must have {n} values, got {len(out)}", field)
     return out
@@ -68,8 +75,10 @@ class Axis:
     b: float = 0.0
 
     def __post_init__(self) -> None:
+        """Types here; the ranges are the core's (``Axis::validate``)."""
         for f in dataclasses.fields(self):
-            object.__setattr__(self, f.name, check_finite("Axis", f.name, getattr(self, f.name)))
+            object.__setattr__(self, f.name, check_real("Axis", f.name, getattr(self, f.name)))
+        check_with_the_core("Axis", "axis", _core.validate_axis, list(self.as_tuple()))
 
     def as_tuple(self) -> tuple[float, float, float, float]:
         return (self.offset, self.rate, self.a, self.b)
@@ -90,10 +99,14 @@ class Harmonic:
     kind: str = field(default="harmonic", init=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "omega", check_finite("Harmonic", "omega", self.omega))
+        """Types here; the ranges are the core's (``Harmonic::validate``)."""
+        from ._bridge import trajectory_config
+
+        object.__setattr__(self, "omega", check_real("Harmonic", "omega", self.omega))
         for name in ("x", "y", "z", "psi"):
             if not isinstance(getattr(self, name), Axis):
                 raise ParameterError(f"Harmonic.{name} must be an Axis")
+        check_with_the_core("Harmonic", "trajectory", _core.validate_trajectory, trajectory_config(self))
 
 
 @dataclass(frozen=True)
@@ -108,21 +121,17 @@ class Waypoints:
     MAX_SEGMENTS = _core.MAX_SEGMENTS
 
     def __post_init__(self) -> None:
+        """Types here; the counts and ranges are the core's (``Waypoints::new``)."""
+        from ._bridge import trajectory_config
+
+        for name in ("points", "durations"):
+            if isinstance(getattr(self, name), (str, bytes)) or not hasattr(getattr(self, name), "__iter__"):
+                raise ParameterError(f"Waypoints.{name} must be a sequence", f"Waypoints.{name}")
         pts = tuple(_vector("Waypoints", f"points[{i}]", p, 4) for i, p in enumerate(self.points))
-        durs = tuple(check_positive("Waypoints", f"durations[{i}]", d) for i, d in enumerate(self.durations))
-        if len(pts) < 2:
-            raise ParameterError(f"Waypoints.points needs at least 2 points, got {len(pts)}", "Waypoints.points")
-        if len(durs) != len(pts) - 1:
-            raise ParameterError(
-                f"Waypoints.durations must have one value per segment ({len(pts) - 1}), got {len(durs)}",
-                "Waypoints.durations",
-            )
-        if len(durs) > self.MAX_SEGMENTS:
-            raise ParameterError(
-                f"Waypoints.points allows at most {self.MAX_SEGMENTS} segments, got {len(durs)}", "Waypoints.points"
-            )
+        durs = tuple(check_real("Waypoints", f"durations[{i}]", d) for i, d in enumerate(self.durations))
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "durations", durs)
+        check_with_the_core("Waypoints", "trajectory", _core.validate_trajectory, trajectory_config(self))
 
 
 Trajectory = Union[Harmonic, Waypoints]  # noqa: UP007 - a runtime alias must work on Python 3.10 too
@@ -137,12 +146,12 @@ class Disturbances:
     onset: tuple[float, ...] = (0.0,) * 6
 
     def __post_init__(self) -> None:
+        """Types here; the ranges are the core's (``Disturbances::validate``), and so is the
+        rule that a step starts within the flight (``Scenario``)."""
         object.__setattr__(self, "magnitude", _vector("Disturbances", "magnitude", self.magnitude, 6))
-        onset = _vector("Disturbances", "onset", self.onset, 6)
-        for c, t in zip(CHANNELS, onset, strict=True):
-            if t < 0:
-                raise ParameterError(f"Disturbances.onset[{c}] must be >= 0 s, got {t!r}", f"Disturbances.onset[{c}]")
-        object.__setattr__(self, "onset", onset)
+        object.__setattr__(self, "onset", _vector("Disturbances", "onset", self.onset, 6))
+        config = {"magnitude": list(self.magnitude), "onset": list(self.onset)}
+        check_with_the_core("Disturbances", "disturbances", _core.validate_disturbances, config)
 
     @classmethod
     def none(cls) -> Disturbances:
@@ -158,15 +167,14 @@ class Noise:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        sd = _vector("Noise", "sd", self.sd, 6)
-        for c, v in zip(CHANNELS, sd, strict=True):
-            if v < 0:
-                raise ParameterError(f"Noise.sd[{c}] must be >= 0, got {v!r}", f"Noise.sd[{c}]")
-        object.__setattr__(self, "sd", sd)
+        """Types here; the ranges are the core's (``NoiseConfig::validate``)."""
+        object.__setattr__(self, "sd", _vector("Noise", "sd", self.sd, 6))
         _seed("Noise", self.seed)
+        check_with_the_core("Noise", "noise", _core.validate_noise, {"sd": list(self.sd), "seed": self.seed})
 
 
 def _seed(owner: str, seed: object) -> int:
+    """``seed`` as the core's 64-bit unsigned seed: an integer in ``[0, 2^64)``."""
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise ParameterError(f"{owner}.seed must be an integer, got {type(seed).__name__}", f"{owner}.seed")
     if not 0 <= seed < 2**64:
@@ -187,13 +195,14 @@ class Wind:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        """Types here; the ranges are the core's (``Wind::validate``)."""
         object.__setattr__(self, "mean", _vector("Wind", "mean", self.mean, 3))
-        gust_sd = _vector("Wind", "gust_sd", self.gust_sd, 3)
-        if any(v < 0 for v in gust_sd):
-            raise ParameterError(f"Wind.gust_sd must be >= 0 m/s, got {gust_sd}", "Wind.gust_sd")
-        object.__setattr__(self, "gust_sd", gust_sd)
-        object.__setattr__(self, "gust_time", check_positive("Wind", "gust_time", self.gust_time))
+        object.__setattr__(self, "gust_sd", _vector("Wind", "gust_sd", self.gust_sd, 3))
+        object.__setattr__(self, "gust_time", check_real("Wind", "gust_time", self.gust_time))
         _seed("Wind", self.seed)
+        from ._bridge import wind_config
+
+        check_with_the_core("Wind", "wind", _core.validate_wind, wind_config(self))
 
 
 @dataclass(frozen=True)
@@ -207,15 +216,15 @@ class Sensors:
     delay: bool = False
 
     def __post_init__(self) -> None:
+        """Types here; the ranges are the core's (``Sensors::validate``)."""
         if self.noise_sd is not None:
-            sd = _vector("Sensors", "noise_sd", self.noise_sd, 12)
-            for i, v in enumerate(sd):
-                if v < 0:
-                    raise ParameterError(f"Sensors.noise_sd[{i}] must be >= 0, got {v!r}", f"Sensors.noise_sd[{i}]")
-            object.__setattr__(self, "noise_sd", sd)
+            object.__setattr__(self, "noise_sd", _vector("Sensors", "noise_sd", self.noise_sd, 12))
         _seed("Sensors", self.seed)
         if not isinstance(self.delay, bool):
             raise ParameterError("Sensors.delay must be true or false")
+        from ._bridge import sensors_config
+
+        check_with_the_core("Sensors", "sensors", _core.validate_sensors, sensors_config(self))
 
 
 @dataclass(frozen=True)
@@ -263,8 +272,8 @@ class Scenario:
         if not isinstance(self.trajectory, (Harmonic, Waypoints)):
             raise ParameterError("Scenario.trajectory must be a Harmonic or a Waypoints trajectory")
         object.__setattr__(self, "initial_state", _vector("Scenario", "initial_state", self.initial_state, 12))
-        object.__setattr__(self, "duration", check_positive("Scenario", "duration", self.duration))
-        object.__setattr__(self, "rate_hz", check_positive("Scenario", "rate_hz", self.rate_hz))
+        object.__setattr__(self, "duration", check_real("Scenario", "duration", self.duration))
+        object.__setattr__(self, "rate_hz", check_real("Scenario", "rate_hz", self.rate_hz))
         if not isinstance(self.params, QuadParams):
             raise ParameterError("Scenario.params must be a QuadParams")
         if not isinstance(self.gains, Gains):
@@ -280,34 +289,23 @@ class Scenario:
                 f"Scenario.substeps must be an integer in [1, {_core.MAX_SUBSTEPS}], got {self.substeps!r}",
                 "Scenario.substeps",
             )
-        d = self.disturbances
-        for c, m, t in zip(CHANNELS, d.magnitude, d.onset, strict=True):
-            if m != 0.0 and t > self.duration:
-                field = f"Scenario.disturbances.onset[{c}]"
-                raise ParameterError(f"{field} must be at most the duration ({self.duration:g} s), got {t!r}", field)
         if not isinstance(self.vehicle_name, str):
             raise ParameterError("Scenario.vehicle_name must be a string")
         if self.actuators is not None and not isinstance(self.actuators, Actuators):
             raise ParameterError("Scenario.actuators must be an Actuators or None")
-        payload = check_finite("Scenario", "payload", self.payload)
-        if payload < 0:
-            raise ParameterError(f"Scenario.payload must be >= 0 kg, got {payload!r}", "Scenario.payload")
-        object.__setattr__(self, "payload", payload)
-        drag = _vector("Scenario", "drag", self.drag, 3)
-        if any(v < 0 for v in drag):
-            raise ParameterError(f"Scenario.drag must be >= 0 N s/m on every axis, got {drag}", "Scenario.drag")
-        object.__setattr__(self, "drag", drag)
+        object.__setattr__(self, "payload", check_real("Scenario", "payload", self.payload))
+        object.__setattr__(self, "drag", _vector("Scenario", "drag", self.drag, 3))
         if self.wind is not None and not isinstance(self.wind, Wind):
             raise ParameterError("Scenario.wind must be a Wind or None")
-        if self.wind is not None and not any(drag):
-            raise ParameterError("Scenario.wind acts through drag: set Scenario.drag > 0 on some axis", "Scenario.wind")
         if self.sensors is not None and not isinstance(self.sensors, Sensors):
             raise ParameterError("Scenario.sensors must be a Sensors or None")
         self._check_with_the_core()
 
     def _check_with_the_core(self) -> None:
-        """The rules across fields (the substep count, the number of control periods, the
-        flight envelope, motor lag against the RK4 sub-step) are the core's
+        """Every range of the scenario's own fields and every rule across fields (the duration,
+        the rate, the substep count and the number of control periods, the initial state inside
+        the flight envelope, each acting disturbance step within the flight, payload, drag and
+        the wind's need of it, motor lag against the RK4 sub-step) are the core's
         (``Flight::validate``): one check for every backend, its field reported under
         ``Scenario.``."""
         from ._bridge import flight_config
@@ -317,7 +315,7 @@ class Scenario:
         except ParameterError as exc:
             if exc.field is None:
                 raise
-            raise ParameterError(f"Scenario.{exc}", f"Scenario.{exc.field}") from None
+            raise ParameterError(f"Scenario.{exc.field} {exc.reason}", f"Scenario.{exc.field}") from None
 
     @property
     def steps(self) -> int:

@@ -11,10 +11,10 @@ at any level, a missing required value, a value of the wrong type (a string or a
 number goes) or an impossible value raises :class:`~quadctl.errors.ScenarioError` naming the
 file and the dotted key, e.g.
 ``paper-4.1.toml: disturbances.x.onset = 50 must be at most the duration (40 s), got 50.0``.
-This module checks only the file's structure (types, unknown keys, required keys). Ranges are
-checked once, by the dataclasses (:class:`~quadctl.params.QuadParams`,
-:class:`~quadctl.params.Gains`, :mod:`quadctl.scenario`) and, for the rules across fields, by
-the Rust core that :class:`~quadctl.scenario.Scenario` asks; their
+This module checks only the file's structure (types, unknown keys, required keys). Every range
+and every rule across fields is checked once, by the Rust core, which the dataclasses
+(:class:`~quadctl.params.QuadParams`, :class:`~quadctl.params.Gains`, :mod:`quadctl.scenario`,
+:func:`~quadctl.vehicles.vehicle` for a preset's name) ask; their
 :class:`~quadctl.errors.ParameterError` names the field, which is reported here as the key in
 the file that the value came from.
 """
@@ -41,7 +41,7 @@ from .scenario import (
     Waypoints,
     Wind,
 )
-from .vehicles import Actuators, vehicle, vehicles
+from .vehicles import Actuators, vehicle
 
 try:
     import tomllib
@@ -260,9 +260,7 @@ def _read_vehicle(top: _Table) -> dict[str, Any]:
     base = None
     if table.has("preset"):
         name = table.string("preset")
-        if name not in vehicles():
-            table.value_error("preset", name, f"is not a vehicle preset (available: {', '.join(vehicles())})")
-        base = vehicle(name)
+        base = table.build("preset", name, lambda: vehicle(name), {"vehicle": ("vehicle.preset", name)})
     label = table.string("name", base.name if base is not None else "custom")
     payload = table.number("payload", 0.0)
     params = _read_overrides(table, "params", QuadParams, base.params if base is not None else None)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields
 
 from . import _core
 from .errors import ParameterError
-from .params import Gains, QuadParams, check_finite, check_with_the_core
+from .params import Gains, QuadParams, check_real, check_with_the_core
 
 __all__ = ["Actuators", "Vehicle", "LAYOUTS", "vehicle", "vehicles"]
 
@@ -41,7 +41,7 @@ class Actuators:
     def __post_init__(self) -> None:
         """Types here; the ranges are the core's (``Actuators::validate``)."""
         for name in ("omega_max", "omega_min", "motor_tau"):
-            object.__setattr__(self, name, check_finite("Actuators", name, getattr(self, name)))
+            object.__setattr__(self, name, check_real("Actuators", name, getattr(self, name)))
         if not isinstance(self.layout, str):
             raise ParameterError(
                 f"Actuators.layout must be one of {', '.join(map(repr, LAYOUTS))}, got {self.layout!r}",
@@ -77,10 +77,9 @@ class Vehicle:
         and the control rate (the paper's gains for a vehicle without actuators)."""
         from ._bridge import params_config
 
-        if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not rate_hz > 0:
-            raise ParameterError(f"rate_hz must be finite and > 0, got {rate_hz!r}")
+        rate_hz = check_real("", "rate_hz", rate_hz)  # its range is the core's (check_rate)
         act = None if self.actuators is None else self.actuators.as_dict()
-        raw = _core.vehicle_gains(controller, params_config(self.params), act, float(rate_hz))
+        raw = _core.vehicle_gains(controller, params_config(self.params), act, rate_hz)
         raw["centers"] = tuple(raw["centers"])
         return Gains(**raw)
 
@@ -115,16 +114,23 @@ _PRESETS = _presets()
 
 
 def vehicles() -> tuple[str, ...]:
-    """The names of the vehicle presets (``docs/vehicles.md``)."""
-    return tuple(_PRESETS)
+    """The names of the vehicle presets (the core's ``vehicle::NAMES``, ``docs/vehicles.md``)."""
+    return _core.VEHICLES
 
 
 def vehicle(name: str) -> Vehicle:
-    """The vehicle preset called ``name``: ``paper``, ``crazyflie``, ``hummingbird``, ``px4-sih``, ``x500``."""
+    """The vehicle preset called ``name`` (one of :func:`vehicles`: ``paper``, ``crazyflie``,
+    ``hummingbird``, ``px4-sih``, ``x500``), or ``name`` itself if it is a :class:`Vehicle`.
+    The core checks the name (``vehicle::named``); its error lists the presets."""
     if isinstance(name, Vehicle):
         return name
-    if not isinstance(name, str) or name not in _PRESETS:
-        hint = difflib.get_close_matches(str(name), list(_PRESETS), n=1)
-        did_you_mean = f"; did you mean {hint[0]!r}?" if hint else ""
-        raise ParameterError(f"vehicle must be one of {', '.join(_PRESETS)}, got {name!r}{did_you_mean}")
+    if not isinstance(name, str):
+        raise ParameterError(f"vehicle must be a preset name or a Vehicle, got {type(name).__name__}", "vehicle")
+    try:
+        _core.vehicle_preset(name)
+    except ParameterError as exc:
+        hint = difflib.get_close_matches(name, vehicles(), n=1)
+        if not hint:
+            raise
+        raise ParameterError(f"{exc}; did you mean {hint[0]!r}?", exc.field) from None
     return _PRESETS[name]

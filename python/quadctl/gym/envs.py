@@ -22,7 +22,7 @@ from gymnasium.vector.utils import batch_space
 from .. import _core
 from .._bridge import flight_config, gains_config
 from ..errors import ParameterError
-from ..params import Gains
+from ..params import Gains, check_real
 from ..scenario import Axis, Harmonic, Scenario
 from ..scenario_files import resolve_scenario
 from ..vehicles import Vehicle
@@ -45,9 +45,10 @@ __all__ = [
 
 TASKS = ("hover", "track")
 """``hover``: hold a point; ``track``: follow the reference trajectory of a scenario."""
-ACTIONS = ("wrench", "rotors", "attitude")
-"""What an action in ``[-1, 1]^4`` commands (docs/gym.md): collective thrust and body moments,
-rotor speeds, or thrust and the attitude set point of the paper's IntSMC inner loop."""
+ACTIONS: tuple[str, ...] = _core.ACTION_MODES
+"""What an action in ``[-1, 1]^4`` commands (docs/gym.md; the core's ``ActionMode::NAMES``):
+collective thrust and body moments, rotor speeds, or thrust and the attitude set point of the
+paper's IntSMC inner loop."""
 OBSERVATION_LABELS = (
     "e_x",
     "e_y",
@@ -72,18 +73,10 @@ OBSERVATION_LABELS = (
 """The 19 observation components: the tracking error ``reference - state`` in the state's
 layout (reference attitude ``(0, 0, psi_r)``, yaw error wrapped into ``[-pi, pi)``), the
 reference acceleration, and the last action."""
-REWARD_WEIGHTS = {
-    "alive": 1.0,
-    "position": 1.0,
-    "velocity": 0.1,
-    "attitude": 0.1,
-    "rate": 0.01,
-    "action": 0.01,
-    "crash": -10.0,
-}
-"""The default reward weights (docs/gym.md): ``alive - position |e_xi| - velocity |e_xi_d| -
-attitude |e_eta| - rate |e_eta_d| - action |a - a_hover|^2`` per step, ``crash`` on the step that
-terminates the episode."""
+REWARD_WEIGHTS: dict[str, float] = _core.default_reward_weights()
+"""The default reward weights (docs/gym.md; the core's ``RewardWeights::default``): ``alive -
+position |e_xi| - velocity |e_xi_d| - attitude |e_eta| - rate |e_eta_d| - action |a -
+a_hover|^2`` per step, ``crash`` on the step that terminates the episode."""
 
 _HOVER_SPREAD = (0.5, 0.5, 0.5, 0.3, 0.3, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5)
 _TRACK_SPREAD = (0.1,) * 12
@@ -138,13 +131,25 @@ class EnvConfig:
         return states, seeds
 
 
-def _number(name: str, value: object, low: float = 0.0) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(f"{name} must be a number, got {value!r}")
-    v = float(value)
-    if not (math.isfinite(v) and v > low):
-        raise ParameterError(f"{name} must be finite and > {low:g}, got {value!r}")
+def _number(name: str, value: object) -> float:
+    """``value`` as a float, finite and > 0: for ``policy_rate_hz`` and ``duration``, which only
+    this module reads (it turns them into the core's ``decimation`` and ``max_steps``)."""
+    v = check_real("", name, value)
+    if not (math.isfinite(v) and v > 0.0):
+        raise ParameterError(f"{name} must be finite and > 0, got {value!r}", name)
     return v
+
+
+def _from_the_core(check: Any) -> Any:
+    """Run ``check`` (building the core's episodes); an error about a reward weight is named as
+    the keyword argument is written, ``reward['alive']``."""
+    try:
+        return check()
+    except ParameterError as exc:
+        if exc.field is not None and exc.field.startswith("reward."):
+            field = f"reward[{exc.field[len('reward.') :]!r}]"
+            raise ParameterError(f"{field} {exc.reason}", field) from None
+        raise
 
 
 def _hover_scenario(base: Scenario | None, target: Sequence[float]) -> Scenario:
@@ -201,8 +206,8 @@ def make_config(
     """
     if task not in TASKS:
         raise ParameterError(f"task must be one of {', '.join(TASKS)}, got {task!r}")
-    if action not in ACTIONS:
-        raise ParameterError(f"action must be one of {', '.join(ACTIONS)}, got {action!r}")
+    if not isinstance(action, str):
+        raise ParameterError(f"action must be one of {', '.join(ACTIONS)}, got {action!r}", "action")
     base = resolve_scenario(scenario) if isinstance(scenario, str) else scenario
     if base is not None and not isinstance(base, Scenario):
         raise ParameterError(f"scenario must be a shipped scenario's name or a quadctl.Scenario, got {base!r}")
@@ -217,7 +222,7 @@ def make_config(
         s = base if vehicle is None else base.replace(vehicle=preset(vehicle))
     if rate_hz is None:
         rate_hz = s.rate_hz if base is not None else (1000.0 if s.actuators is None else 500.0)
-    rate_hz = _number("rate_hz", rate_hz)
+    rate_hz = _core.validate_rate(check_real("", "rate_hz", rate_hz))
     policy_rate_hz = _number("policy_rate_hz", policy_rate_hz)
     ratio = rate_hz / policy_rate_hz
     decimation = round(ratio)
@@ -242,13 +247,9 @@ def make_config(
         raise ParameterError(
             f"initial_spread: the initial roll and pitch must stay within {tilt_bound:g} rad (flight envelope)"
         )
-    weights = dict(REWARD_WEIGHTS)
+    weights = _core.default_reward_weights()
     for key, value in (reward or {}).items():
-        if key not in REWARD_WEIGHTS:
-            raise ParameterError(f"reward has no weight {key!r}; weights: {', '.join(REWARD_WEIGHTS)}")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ParameterError(f"reward[{key!r}] must be a finite number, got {value!r}")
-        weights[key] = float(value)
+        weights[key] = check_real("", f"reward[{key!r}]", value)  # names and ranges: the core's
     cfg = EnvConfig(
         task=task,
         scenario=s,
@@ -258,12 +259,14 @@ def make_config(
         max_steps=max_steps,
         initial_state=tuple(s.initial_state),
         initial_spread=spread,
-        max_tilt=_number("max_tilt", max_tilt),
-        max_position_error=_number("max_position_error", max_position_error),
-        max_attitude=_number("max_attitude", max_attitude),
+        max_tilt=check_real("", "max_tilt", max_tilt),
+        max_position_error=check_real("", "max_position_error", max_position_error),
+        max_attitude=check_real("", "max_attitude", max_attitude),
         reward=weights,
     )
-    cfg.episodes(1)  # the core checks the rest (limits, the plant at this rate) before any use
+    # The core checks the rest (the action mode, the limits, the reward weights' names and
+    # values, the plant at this rate) before any use.
+    _from_the_core(lambda: cfg.episodes(1))
     return cfg
 
 

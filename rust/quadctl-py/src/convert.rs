@@ -451,29 +451,64 @@ pub fn actuators(d: &Bound<'_, PyDict>) -> PyResult<Actuators> {
     .map_err(core_error)
 }
 
+/// One axis `[offset, rate, a, b]` of a harmonic trajectory (`Axis::validate` checks it).
+pub fn axis(obj: &Bound<'_, PyAny>) -> PyResult<Axis> {
+    let [o, r, a, b] = fixed::<4>(obj, "axis")?;
+    Ok(Axis::new(o, r, a, b))
+}
+
+/// The steps `magnitude`, `onset` of `d` (a flight dict, or a `Disturbances` one) and its
+/// `noise` (a dict or `None`, absent for none); `Disturbances::validate` checks them.
+pub fn disturbances(d: &Bound<'_, PyDict>, ctx: &str) -> PyResult<Disturbances> {
+    Ok(Disturbances {
+        magnitude: get_fixed::<6>(d, ctx, "magnitude")?,
+        onset: get_fixed::<6>(d, ctx, "onset")?,
+        noise: optional_dict(d, ctx, "noise")?
+            .map(|n| noise(&n))
+            .transpose()?,
+    })
+}
+
+/// The force/torque noise `sd`, `seed` (`NoiseConfig::validate` checks it).
+pub fn noise(n: &Bound<'_, PyDict>) -> PyResult<NoiseConfig> {
+    Ok(NoiseConfig {
+        sd: get_fixed::<6>(n, "noise", "sd")?,
+        seed: get(n, "noise", "seed")?,
+    })
+}
+
+/// The wind `mean`, `gust_sd`, `gust_time`, `seed` (`Wind::validate` checks it).
+pub fn wind(w: &Bound<'_, PyDict>) -> PyResult<Wind> {
+    Ok(Wind {
+        mean: get_fixed::<3>(w, "wind", "mean")?,
+        gust_sd: get_fixed::<3>(w, "wind", "gust_sd")?,
+        gust_time: get(w, "wind", "gust_time")?,
+        seed: get(w, "wind", "seed")?,
+    })
+}
+
+/// The sensors `noise_sd` (12 or `None`), `seed`, `delay` (`Sensors::validate` checks them).
+pub fn sensors(s: &Bound<'_, PyDict>) -> PyResult<Sensors> {
+    Ok(Sensors {
+        noise: match s.get_item("noise_sd")? {
+            Some(v) if !v.is_none() => Some(SensorNoise {
+                sd: fixed::<12>(&v, "sensors.noise_sd")?,
+                seed: get(s, "sensors", "seed")?,
+            }),
+            _ => None,
+        },
+        delay: get(s, "sensors", "delay")?,
+    })
+}
+
 /// The plant options of a flight dict: `actuators`, `payload`, `drag`, `wind`, `sensors`.
 fn plant(d: &Bound<'_, PyDict>) -> PyResult<PlantConfig> {
     let c = "flight";
-    let wind = match optional_dict(d, c, "wind")? {
-        Some(w) => Some(Wind {
-            mean: get_fixed::<3>(&w, "wind", "mean")?,
-            gust_sd: get_fixed::<3>(&w, "wind", "gust_sd")?,
-            gust_time: get(&w, "wind", "gust_time")?,
-            seed: get(&w, "wind", "seed")?,
-        }),
-        None => None,
-    };
+    let wind = optional_dict(d, c, "wind")?
+        .map(|w| wind(&w))
+        .transpose()?;
     let sensors = match optional_dict(d, c, "sensors")? {
-        Some(s) => Sensors {
-            noise: match s.get_item("noise_sd")? {
-                Some(v) if !v.is_none() => Some(SensorNoise {
-                    sd: fixed::<12>(&v, "sensors.noise_sd")?,
-                    seed: get(&s, "sensors", "seed")?,
-                }),
-                _ => None,
-            },
-            delay: get(&s, "sensors", "delay")?,
-        },
+        Some(s) => sensors(&s)?,
         None => Sensors::default(),
     };
     Ok(PlantConfig {
@@ -497,18 +532,6 @@ pub fn flight(d: &Bound<'_, PyDict>) -> PyResult<Flight> {
             .cast_into::<PyDict>()
             .map_err(|_| parameter_error(format!("flight.{key} must be a dict")))
     };
-    let noise = match d.get_item("noise")? {
-        Some(n) if !n.is_none() => {
-            let n = n
-                .cast_into::<PyDict>()
-                .map_err(|_| parameter_error("flight.noise must be a dict or None"))?;
-            Some(NoiseConfig {
-                sd: get_fixed::<6>(&n, "noise", "sd")?,
-                seed: get(&n, "noise", "seed")?,
-            })
-        }
-        _ => None,
-    };
     let s0: [f64; 12] = get_fixed::<12>(d, c, "initial_state")?;
     let substeps: i64 = get(d, c, "substeps")?;
     // A negative count is out of range like 0 (Flight::validate names it and the range).
@@ -517,11 +540,7 @@ pub fn flight(d: &Bound<'_, PyDict>) -> PyResult<Flight> {
         params: params(&sub("params")?)?,
         trajectory: trajectory(&sub("trajectory")?)?,
         initial_state: State::from_column_slice(&s0),
-        disturbances: Disturbances {
-            magnitude: get_fixed::<6>(d, c, "magnitude")?,
-            onset: get_fixed::<6>(d, c, "onset")?,
-            noise,
-        },
+        disturbances: disturbances(d, c)?,
         uncertainty: get(d, c, "uncertainty")?,
         rate_hz: get(d, c, "rate_hz")?,
         substeps,

@@ -13,7 +13,7 @@ use quadctl_core::episode::{
 use quadctl_core::State;
 
 use crate::convert;
-use crate::errors::{core_error, guarded, internal_error, parameter_error};
+use crate::errors::{core_error, guarded, internal_error, name_error, parameter_error};
 
 /// Most vehicles one `Episodes` holds.
 const MAX_ENVS: usize = 1 << 20;
@@ -25,17 +25,18 @@ pub struct PyEpisodes {
     envs: Vec<Episode>,
 }
 
+/// The default weights with those of `d` set by name (`RewardWeights::set`, which refuses an
+/// unknown name; `EpisodeConfig::validate` checks the values).
 fn reward_weights(d: &Bound<'_, PyDict>) -> PyResult<RewardWeights> {
-    let c = "reward";
-    Ok(RewardWeights {
-        alive: convert::get(d, c, "alive")?,
-        position: convert::get(d, c, "position")?,
-        velocity: convert::get(d, c, "velocity")?,
-        attitude: convert::get(d, c, "attitude")?,
-        rate: convert::get(d, c, "rate")?,
-        action: convert::get(d, c, "action")?,
-        crash: convert::get(d, c, "crash")?,
-    })
+    let mut w = RewardWeights::default();
+    for key in d.keys() {
+        let name: String = key
+            .extract()
+            .map_err(|_| parameter_error("reward: the weights' names must be strings"))?;
+        let value: f64 = convert::get(d, "reward", &name)?;
+        w.set(&name, value).map_err(|e| name_error(e, &name))?;
+    }
+    Ok(w)
 }
 
 /// The actions `(N, 4)` as rows of f64: float32 or float64, any layout; a non-finite entry is
@@ -82,7 +83,7 @@ impl PyEpisodes {
     /// `Episodes(flight, gains, num_envs, action, decimation, max_steps, limits, reward)`:
     /// `flight` and `gains` as for `simulate`; `action` is `"wrench"`, `"rotors"` or
     /// `"attitude"`; `limits` holds `max_tilt`, `max_position_error`, `max_attitude`; `reward`
-    /// the weights `alive`, `position`, `velocity`, `attitude`, `rate`, `action`, `crash`.
+    /// the weights to change from their defaults (`default_reward_weights`) by name.
     #[new]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -100,11 +101,7 @@ impl PyEpisodes {
                 "num_envs must be in [1, {MAX_ENVS}], got {num_envs}"
             )));
         }
-        let mode = ActionMode::from_name(action).ok_or_else(|| {
-            parameter_error(format!(
-                "action must be one of wrench, rotors, attitude, got {action:?}"
-            ))
-        })?;
+        let mode = ActionMode::named(action).map_err(|e| name_error(e, action))?;
         let c = "limits";
         let cfg = EpisodeConfig {
             flight: convert::flight(flight)?,

@@ -61,6 +61,12 @@ pub fn core_error(e: CoreError) -> PyErr {
     field_error(e.field(), e.to_string())
 }
 
+/// The core's error about a name that is none of those it lists (`CoreError::UnknownName`),
+/// with the name it was given: `vehicle must be one of paper, ..., got 'blimp'`.
+pub fn name_error(e: CoreError, given: &str) -> PyErr {
+    field_error(e.field(), format!("{e}, got '{given}'"))
+}
+
 /// Run `f`, turning a panic into an error value so that it never unwinds into Python.
 pub fn guarded<T>(what: &str, f: impl FnOnce() -> T) -> Result<T, String> {
     catch_unwind(AssertUnwindSafe(f)).map_err(|payload| {

@@ -442,25 +442,32 @@ fn params_dict<'py>(py: Python<'py>, p: &quadctl_core::QuadParams) -> PyResult<B
 /// `params` and `actuators` (`None` for ideal actuation).
 #[pyfunction]
 fn vehicle_presets<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let mut out = Vec::new();
-    for v in quadctl_core::vehicle::PRESETS {
-        let d = PyDict::new(py);
-        d.set_item("name", v.name)?;
-        d.set_item("params", params_dict(py, &v.params)?)?;
-        match v.actuators {
-            Some(a) => {
-                let ad = PyDict::new(py);
-                ad.set_item("omega_min", a.omega_min)?;
-                ad.set_item("omega_max", a.omega_max)?;
-                ad.set_item("motor_tau", a.motor_tau)?;
-                ad.set_item("layout", a.layout.name())?;
-                d.set_item("actuators", ad)?;
-            }
-            None => d.set_item("actuators", py.None())?,
+    quadctl_core::vehicle::PRESETS
+        .iter()
+        .map(|v| vehicle_dict(py, v))
+        .collect()
+}
+
+/// One vehicle as [`vehicle_presets`] gives it.
+fn vehicle_dict<'py>(
+    py: Python<'py>,
+    v: &quadctl_core::vehicle::Vehicle,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("name", v.name)?;
+    d.set_item("params", params_dict(py, &v.params)?)?;
+    match v.actuators {
+        Some(a) => {
+            let ad = PyDict::new(py);
+            ad.set_item("omega_min", a.omega_min)?;
+            ad.set_item("omega_max", a.omega_max)?;
+            ad.set_item("motor_tau", a.motor_tau)?;
+            ad.set_item("layout", a.layout.name())?;
+            d.set_item("actuators", ad)?;
         }
-        out.push(d);
+        None => d.set_item("actuators", py.None())?,
     }
-    Ok(out)
+    Ok(d)
 }
 
 /// The core's default gains, for checking the Python defaults against.
@@ -572,6 +579,15 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rules::validate_params, m)?)?;
     m.add_function(wrap_pyfunction!(rules::validate_gains, m)?)?;
     m.add_function(wrap_pyfunction!(rules::validate_actuators, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_axis, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_trajectory, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_disturbances, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_noise, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_wind, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_sensors, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::validate_rate, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::vehicle_preset, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::default_reward_weights, m)?)?;
     rules::add_constants(m)?;
     m.add_class::<PyController>()?;
     m.add_class::<episodes::PyEpisodes>()?;
