@@ -404,7 +404,11 @@ BAD_FILES = [
         _edit("onset = 5.0 }", "onset = 50 }"),
         "disturbances.x.onset = 50 must be at most the duration (40 s)",
     ),
-    ("negative onset", _edit("onset = 30.0 }", "onset = -1.0 }"), "disturbances.psi.onset = -1 must be finite and >= 0 s"),
+    (
+        "negative onset",
+        _edit("onset = 30.0 }", "onset = -1.0 }"),
+        "disturbances.psi.onset = -1 must be finite and >= 0 s",
+    ),
     (
         "wrong vector length",
         _edit("position = [0.45, 0.05, 0.45]", "position = [0.45, 0.05]"),
@@ -445,7 +449,11 @@ BAD_FILES = [
         _edit("[params]", "[noise]\nsd = [1, 1, 1, -1, 1, 1]\n\n[params]"),
         "noise.sd[3] = -1 must be finite and >= 0",
     ),
-    ("noise sd single negative", _edit("[params]", "[noise]\nsd = -0.5\n\n[params]"), "noise.sd = -0.5 must be finite and >= 0"),
+    (
+        "noise sd single negative",
+        _edit("[params]", "[noise]\nsd = -0.5\n\n[params]"),
+        "noise.sd = -0.5 must be finite and >= 0",
+    ),
     (
         "noise sd wrong length",
         _edit("[params]", "[noise]\nsd = [1, 1, 1]\n\n[params]"),
@@ -575,7 +583,11 @@ def test_real_vehicle_scenarios_round_trip(name):
 
 
 BAD_VEHICLES = [
-    ("unknown preset", '[vehicle]\npreset = "blimp"\n', 'vehicle.preset = "blimp" must be one of paper, crazyflie, hummingbird, px4-sih, x500, got \'blimp\''),
+    (
+        "unknown preset",
+        '[vehicle]\npreset = "blimp"\n',
+        "vehicle.preset = \"blimp\" must be one of paper, crazyflie, hummingbird, px4-sih, x500, got 'blimp'",
+    ),
     (
         "params beside vehicle",
         CF + "[params]\nm = 1.0\n",
