@@ -628,3 +628,20 @@ def test_what_python_accepts_is_what_the_core_accepts_at_the_edges():
     CF.replace(substeps=2, actuators=quadctl.Actuators(omega_max=2500.0, motor_tau=h / 2, layout="x"))
     tight = quadctl.Actuators(omega_max=2500.0, motor_tau=h / 2 * (1 - 1e-12), layout="x")
     assert _error(lambda: CF.replace(substeps=2, actuators=tight)).field == "Scenario.actuators.motor_tau"
+
+
+@pytest.mark.parametrize(
+    ("check", "config", "field", "n"),
+    [
+        (_core.validate_gains, {**gains_config(quadctl.Gains()), "centers": [0.0, 1.0]}, "gains.centers", 7),
+        (_core.validate_flight, {**_flight(), "initial_state": [0.0] * 11}, "flight.initial_state", 12),
+        (_core.validate_noise, {"sd": [1.0] * 5, "seed": 0}, "noise.sd", 6),
+        (_core.validate_axis, [0.0] * 5, "axis", 4),
+    ],
+)
+def test_the_cores_fixed_sizes_are_refused_naming_the_field(check, config, field, n):
+    """The core's arrays have fixed sizes (J = 7 centers, 12 states, 6 channels): the binding
+    refuses another count naming the field, like every rule of the core."""
+    error = _error(lambda: check(config))
+    assert error.field == field
+    assert error.reason.startswith(f"must have {n} values, got ")

@@ -291,13 +291,18 @@ fn fixed_general<const N: usize>(obj: &Bound<'_, PyAny>, field: &str) -> PyResul
     }
     let v: Vec<f64> = obj
         .extract()
-        .map_err(|_| parameter_error(format!("{field} must be a sequence of {N} numbers")))?;
+        .map_err(|_| field_error(field, format!("{field} must be a sequence of {N} numbers")))?;
     let n = v.len();
     v.try_into().map_err(|_| wrong_length(field, N, n))
 }
 
+/// The core's arrays have fixed sizes (7 centers, 12 states, ...): a wrong count is refused
+/// here, naming the field (`gains.centers must have 7 values, got 2`).
 fn wrong_length(field: &str, expected: usize, got: usize) -> PyErr {
-    parameter_error(format!("{field} must have {expected} values, got {got}"))
+    field_error(
+        field,
+        format!("{field} must have {expected} values, got {got}"),
+    )
 }
 
 fn get_fixed<const N: usize>(d: &Bound<'_, PyDict>, ctx: &str, key: &str) -> PyResult<[f64; N]> {
@@ -504,9 +509,7 @@ pub fn sensors(s: &Bound<'_, PyDict>) -> PyResult<Sensors> {
 /// The plant options of a flight dict: `actuators`, `payload`, `drag`, `wind`, `sensors`.
 fn plant(d: &Bound<'_, PyDict>) -> PyResult<PlantConfig> {
     let c = "flight";
-    let wind = optional_dict(d, c, "wind")?
-        .map(|w| wind(&w))
-        .transpose()?;
+    let wind = optional_dict(d, c, "wind")?.map(|w| wind(&w)).transpose()?;
     let sensors = match optional_dict(d, c, "sensors")? {
         Some(s) => sensors(&s)?,
         None => Sensors::default(),

@@ -48,7 +48,10 @@ pub fn validate_actuators(actuators: &Bound<'_, PyDict>) -> PyResult<()> {
 /// `field` is `axis.<name>`.
 #[pyfunction]
 pub fn validate_axis(axis: &Bound<'_, PyAny>) -> PyResult<()> {
-    convert::axis(axis)?.validate().map(|_| ()).map_err(core_error)
+    convert::axis(axis)?
+        .validate()
+        .map(|_| ())
+        .map_err(core_error)
 }
 
 /// Check a trajectory dict (`Harmonic`, `Waypoints`); the error's `field` is
