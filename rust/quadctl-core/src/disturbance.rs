@@ -82,11 +82,12 @@ impl Disturbances {
     /// Every step that acts (a nonzero magnitude) starts within a flight of `duration` s: a
     /// later onset never acts, which is a mistake in the flight's description.
     pub fn check_onsets(&self, duration: f64) -> Result<(), CoreError> {
-        for c in 0..6 {
-            if self.magnitude[c] != 0.0 && self.onset[c] > duration {
+        let steps = self.magnitude.iter().zip(self.onset).zip(ONSET_FIELDS);
+        for ((magnitude, onset), field) in steps {
+            if *magnitude != 0.0 && onset > duration {
                 return Err(CoreError::AboveLimit {
-                    field: ONSET_FIELDS[c],
-                    value: self.onset[c],
+                    field,
+                    value: onset,
                     what: "the duration",
                     limit: duration,
                     unit: "s",

@@ -505,7 +505,12 @@ impl StageSines {
         trig: &EulerTrig,
         with_time: bool,
     ) -> Self {
-        debug_assert_eq!(*trig, EulerTrig::new(eta));
+        // A sub-step of a diverging flight may start from a non-finite attitude, whose sines
+        // are NaN and never compare equal.
+        debug_assert!(
+            *trig == EulerTrig::new(eta) || eta.iter().any(|v| !v.is_finite()),
+            "trig is not that of eta"
+        );
         let (st, ct) = if with_time { sincos(t) } else { (0.0, 1.0) };
         Self {
             x: [eta[0], eta[1], eta[2], if with_time { t } else { 0.0 }],
