@@ -37,8 +37,9 @@ CONTROL_LABELS = ("T", "tau1", "tau2", "tau3")
 """The control ``[T, tau]``: collective thrust (N) and the Euler-coordinate torque (N m)."""
 SETPOINT_LABELS = ("x_r", "y_r", "z_r", "xd_r", "yd_r", "zd_r", "xdd_r", "ydd_r", "zdd_r", "psi_r", "psid_r", "psidd_r")
 """The components of a controller's setpoint, in order (the names the controller's errors use)."""
-CHANNELS = ("x", "y", "z", "phi", "theta", "psi")
-"""The six disturbance/noise channels: forces on x, y, z (N), torques on phi, theta, psi (N m)."""
+CHANNELS: tuple[str, ...] = tuple(_core.CHANNELS)
+"""The six disturbance/noise channels (the core's ``disturbance::CHANNELS``): forces on x, y, z
+(N), torques on phi, theta, psi (N m)."""
 
 _EULER = ("phi", "theta", "psi")
 COMPONENT_LABELS: dict[str, tuple[str, ...]] = {
