@@ -1,6 +1,6 @@
 """The instruction mix of a binary's run under callgrind: how many of each mnemonic executed,
 per control period, with the floating-point moves, scalar and packed arithmetic summed
-(docs/performance.md, round 3).
+(benches/README.md, round 3).
 
     cargo build --release -p quadctl-core --example profile_flight
     valgrind --tool=callgrind --dump-instr=yes --compress-pos=no --compress-strings=no \\

@@ -11,9 +11,9 @@ that changes on a scale of seconds, which on a machine shared with other builds 
 timings by 10-30 %.
 
 Each build runs in ``WORKERS`` processes (4), pair ``i`` in process ``i % WORKERS`` of each: one
-process can be up to 30 % faster or slower than another of the same build for its whole life (the
-addresses its memory got: one build against itself in single processes gave an update ratio of
-0.76), so a figure is a median over several.
+process can be markedly faster or slower than another of the same build for its whole life (the
+addresses its memory got; benches/README.md, "How the rounds measured"), so a figure is a median
+over several.
 """
 
 from __future__ import annotations

@@ -197,8 +197,8 @@ def check_recording(
 
 
 # The last reading of `available_memory`, when it was taken, under which address-space limit,
-# and what is left of it: reading it means about ten files of /proc and /sys (0.2 ms), as much
-# as a 0.5 s flight takes to fly, so a loop of short recorded flights reuses a reading for a
+# and what is left of it: reading it means about ten files of /proc and /sys, as much work as
+# a short flight takes to fly, so a loop of short recorded flights reuses a reading for a
 # second while a recording needs at most an eighth of what is left; each recording approved so
 # deducts its size (the sum stays within the reading), and a changed RLIMIT_AS reads again.
 _RECENT_SECONDS = 1.0

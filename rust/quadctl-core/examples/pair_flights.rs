@@ -1,6 +1,6 @@
 //! Two flights on one thread: one after the other (`fly` twice) against side by side
 //! (`closed_loop::fly_pair`, what a batch's workers run), alternating, with the metrics
-//! recorder (a sweep) and with none; the figures of docs/performance.md, round 3. Also checks
+//! recorder (a sweep) and with none; the figures of benches/README.md, round 3. Also checks
 //! that the pair's outcomes and metrics are those of the flights alone.
 //!
 //! ```sh

@@ -1,5 +1,5 @@
 //! One flight of Example 4.1 with the proposed controller and the metrics recorder, the
-//! workload of docs/performance.md's profiles (callgrind instruction counts, `perf` shares).
+//! workload of the profiles of benches/README.md (callgrind instruction counts, `perf` shares).
 //!
 //! ```sh
 //! cargo build --release -p quadctl-core --example profile_flight

@@ -305,8 +305,9 @@ pub trait Recorder {
     }
 }
 
-/// How often (in control periods) a flight asks its recorder whether to go on: about 0.5 ms
-/// of computation for the proposed controller.
+/// How often (in control periods) a flight asks its recorder whether to go on: often enough
+/// that a Ctrl-C stops a flight at once as a user sees it, seldom enough that the question
+/// is lost in the periods' own work.
 pub const STOP_CHECK_PERIODS: u64 = 1024;
 
 /// A recorder that keeps nothing (for timing and for loops that only need the outcome).

@@ -364,7 +364,9 @@ impl<S: RowStore> ColumnRecorder<'_, S> {
         c.flags[i].write(d.flags);
         // Through the cache whatever `S` is: a store that streams each field to memory
         // through a write-combining buffer of its own has ten fields here, about as many
-        // buffers as a processor has (streaming eleven was measured slower than ten).
+        // buffers as a processor has; with more streams than buffers, buffers are written out
+        // before their lines are full (streaming this one too was slower: benches/README.md,
+        // round 4).
         if let Some(noise) = c.noise.as_deref_mut() {
             put::<CachedStores, 6>(noise, i, &s.noise);
         }

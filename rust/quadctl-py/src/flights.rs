@@ -260,9 +260,9 @@ const FIELD_ALIGN: usize = 64;
 /// One allocation rather than twelve (twelve separate arrays of 0.04 to 3.8 MB were each
 /// mapped and unmapped anew), and once its arrays are gone it waits as the [`Spare`] for the
 /// next recording: flight after flight, the same pages (no fresh-page faults). It is not
-/// advised onto transparent huge pages: measured on this project's machine (THP `madvise`,
-/// defrag `madvise`), a recording that stays alive while the next flight records took 90 ms
-/// instead of 33 ms with huge pages.
+/// advised onto transparent huge pages: with them (THP `madvise`, defrag `madvise`), a
+/// recording that stays alive while the next flight records was slower, not faster
+/// (benches/README.md, round 2).
 #[pyclass(frozen, module = "quadctl._core")]
 struct RecordingMemory {
     ptr: std::ptr::NonNull<u8>,
@@ -374,12 +374,11 @@ impl Fence for CachedStores {}
 /// Non-temporal stores (`movnti`, SSE2, so every x86-64): each value goes to memory through
 /// the write-combining buffers, without the cache first reading the line it is about to
 /// overwrite. For memory written before (the [`Spare`]) that halves the traffic of a
-/// recording, which the memory bandwidth bounds: a paper-4.1 flight's 16 MB cost about half as
-/// much on this project's machine (docs/performance.md, round 4). Each streamed field keeps a
-/// buffer open, so `ColumnRecorder` streams ten fields and writes the noise column through
-/// the cache. Into fresh memory they are slower (the page fault has just put the zeroed line
-/// in the cache), so fresh memory takes [`CachedStores`]. The values are the same; elsewhere
-/// than on x86-64, ordinary stores.
+/// recording, which the memory bandwidth bounds (benches/README.md, round 4). Each streamed
+/// field keeps a buffer open, so `ColumnRecorder` streams ten fields and writes the noise
+/// column through the cache. Into fresh memory they gain nothing (the page fault has just put
+/// the zeroed line in the cache), so fresh memory takes [`CachedStores`]. The values are the
+/// same; elsewhere than on x86-64, ordinary stores.
 #[derive(Debug, Clone, Copy)]
 struct StreamingStores;
 
@@ -786,8 +785,8 @@ pub(crate) fn every(record_every: Option<i64>) -> PyResult<Option<u64>> {
     }
 }
 
-/// Flights of at most this many RK4 steps (about 25 ms of work) run without the interrupt
-/// machinery.
+/// Flights of at most this many RK4 steps run without the interrupt machinery: they end
+/// soon enough that a Ctrl-C can wait for them, and the 40 s `paper-4.1` is one of them.
 const SHORT_FLIGHT_PERIODS: u64 = 50_000;
 
 /// Fly `flight` with `controller`, keeping every `record_every`-th sample (`None`: metrics

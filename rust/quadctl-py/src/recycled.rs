@@ -1,9 +1,9 @@
 //! The output arrays of `Controller.update`, handed out again once their caller has let go of
 //! them.
 //!
-//! A new numpy array of four doubles costs about 700 instructions to make and free (numpy's
-//! object and data allocations, its memory-handler lookup, the dimensions and strides): a
-//! quarter of what the rest of an update from Python costs. The controller keeps the last two arrays it
+//! A new numpy array of four doubles is costly to make and free next to the update itself
+//! (numpy's object and data allocations, its memory-handler lookup, the dimensions and
+//! strides; benches/README.md, round 5). The controller keeps the last two arrays it
 //! returned. When one of them is referenced by the controller alone, nobody can see it any
 //! more, so the next update writes into it and returns it instead of a new one (CPython
 //! reuses a string whose only reference is about to be replaced in the same way, and numpy

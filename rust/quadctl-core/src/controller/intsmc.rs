@@ -72,8 +72,8 @@ impl AttitudeLaw for IntSmcAttitude {
 
     // In line: called out of line, it read the attitude reference its caller had just stored
     // eight bytes at a time with sixteen-byte loads, which the processor cannot forward from
-    // the stores (a stall on the update's critical path; with the network step's stall,
-    // `Controller.update` took 0.90 of the time once both were in line).
+    // the stores: a stall on the update's critical path, since the reference's second
+    // derivative enters the torque (benches/README.md, round 5).
     #[inline(always)]
     fn torque(
         &mut self,
@@ -156,8 +156,9 @@ impl IntSmcAttitude {
         let s_n = ev + self.int_n * self.k_n;
         let m = trig.mass_matrix(p);
         let mut tau = m * (o.v_d + ev * self.k_n) + trig.coriolis_vector(&eta_d, p);
-        // One scalar tanh per axis, not tanh_lanes: the lanes cost the same on the flight's
-        // small arguments and twice as much once an integral saturates a sigmoid.
+        // One scalar tanh per axis, not tanh_lanes: on the flight's small arguments the lanes
+        // do the same work, and as soon as one axis needs the quotient path (an integral
+        // winding a sigmoid up) they run it for all three.
         for i in 0..3 {
             tau[i] += self.rho_n * self.sig_n.value(s_n[i]);
         }
