@@ -8,7 +8,7 @@ process; the two are asked in turn (ABBA order) to run one of: a paper-4.1 fligh
 recording, the same with metrics only, 20,000 ``Controller("rbfnn-intsmc").update`` calls, and a
 batch of 8 metrics-only flights on one worker. The median of the ratios of each pair cancels load
 that changes on a scale of seconds, which on a machine shared with other builds moves single
-timings by 10-30 %.
+timings by more than most changes do.
 
 Each build runs in ``WORKERS`` processes (4), pair ``i`` in process ``i % WORKERS`` of each: one
 process can be markedly faster or slower than another of the same build for its whole life (the
