@@ -8,12 +8,12 @@ process; the two are asked in turn (ABBA order) to run one of: a paper-4.1 fligh
 recording, the same with metrics only, 20,000 ``Controller("rbfnn-intsmc").update`` calls, and a
 batch of 8 metrics-only flights on one worker. The median of the ratios of each pair cancels load
 that changes on a scale of seconds, which on a machine shared with other builds moves single
-timings by 10-30 %.
+timings by more than most changes do.
 
 Each build runs in ``WORKERS`` processes (4), pair ``i`` in process ``i % WORKERS`` of each: one
-process can be up to 30 % faster or slower than another of the same build for its whole life (the
-addresses its memory got: one build against itself in single processes gave an update ratio of
-0.76), so a figure is a median over several.
+process can be markedly faster or slower than another of the same build for its whole life (the
+addresses its memory got; benches/README.md, "How the rounds measured"), so a figure is a median
+over several.
 """
 
 from __future__ import annotations
