@@ -28,6 +28,7 @@ Every figure is the median of several repeats, with the minimum beside it.
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import platform
 import statistics
@@ -129,7 +130,14 @@ def bench_update(quick: bool) -> None:
     # A mid-flight sample: the state and the setpoint 12 s into Example 4.1.
     t, state, setpoint = mid_flight_sample(s)
     number, repeats = (20_000, 5) if quick else (100_000, 15)
-    env: dict[str, object] = {"t": t, "state": state, "setpoint": setpoint}
+    # Each update is the next control period: t must increase (a repeat is refused), so every
+    # call takes the next time of a counter, the no-op's calls too.
+    env: dict[str, object] = {"state": state, "setpoint": setpoint}
+
+    def restart(c: object) -> None:
+        c.reset()  # type: ignore[attr-defined]
+        env["tick"] = itertools.count(t, 1.0 / s.rate_hz).__next__
+
     for name in ("rbfnn-intsmc", "bs-nlhinf"):
         c = quadctl.Controller(name, rate_hz=s.rate_hz)
         env.update(update=c.update, u=np.zeros(4))
@@ -137,17 +145,18 @@ def bench_update(quick: bool) -> None:
         for _ in range(repeats):
             # The integrators and weights restart, so no repeat drifts far; a new array and
             # out= alternate, so that both see the same machine.
-            c.reset()
-            times += per_call("update(t, state, setpoint)", env, number, 1)
-            c.reset()
-            into += per_call("update(t, state, setpoint, out=u)", env, number, 1)
+            restart(c)
+            times += per_call("update(tick(), state, setpoint)", env, number, 1)
+            restart(c)
+            into += per_call("update(tick(), state, setpoint, out=u)", env, number, 1)
         show(f"Controller({name!r}).update", times, 1e6, "us/call")
         show("  the same, written into out=", into, 1e6, "us/call")
     c = quadctl.Controller("rbfnn-intsmc", rate_hz=s.rate_hz)
+    restart(c)
     env.update(update=c.update, state_list=state.tolist(), setpoint_list=setpoint.tolist())
     show(
         "the same with Python lists as inputs",
-        per_call("update(t, state_list, setpoint_list)", env, number // 4, repeats),
+        per_call("update(tick(), state_list, setpoint_list)", env, number // 4, repeats),
         1e6,
         "us/call",
     )
@@ -158,7 +167,7 @@ def bench_update(quick: bool) -> None:
     env["noop"] = noop
     show(
         "bare no-op Python function, same arguments",
-        per_call("noop(t, state, setpoint)", env, number, repeats),
+        per_call("noop(tick(), state, setpoint)", env, number, repeats),
         1e6,
         "us/call",
     )

@@ -47,16 +47,22 @@ def main() -> None:
         loop(n, c.update, t, state, setpoint, u)
 
 
+H = 1e-3
+"""The control period of Example 4.1: each call is the next period (``t`` must increase)."""
+
+
 def loop(n: int, update, t: float, state: np.ndarray, setpoint: np.ndarray, u: np.ndarray) -> None:  # noqa: ANN001
     """``n`` calls into ``out=u``, the names local (as ``timeit`` has them)."""
     for _ in range(n):
         update(t, state, setpoint, out=u)
+        t += H
 
 
 def loop_new(n: int, update, t: float, state: np.ndarray, setpoint: np.ndarray) -> None:  # noqa: ANN001
-    """``n`` calls, each result dropped (section 2's ``update(t, state, setpoint)``)."""
+    """``n`` calls, each result dropped (section 2's ``update(tick(), state, setpoint)``)."""
     for _ in range(n):
         update(t, state, setpoint)
+        t += H
 
 
 if __name__ == "__main__":

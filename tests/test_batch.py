@@ -168,7 +168,7 @@ def test_an_invalid_draw_fails_its_row_and_the_sweep_goes_on():
 
 
 def test_bad_batch_arguments():
-    with pytest.raises(quadctl.ParameterError, match="workers must be an integer >= 1"):
+    with pytest.raises(quadctl.ParameterError, match=r"workers must be an integer in \[1, 1024\]"):
         batch.simulate(_scenarios(), workers=0)
     with pytest.raises(quadctl.ParameterError, match=r"scenarios\[1\] must be a quadctl.Scenario"):
         batch.simulate([BASE, "paper-4.1"])

@@ -37,7 +37,7 @@ S = quadctl.scenario("paper-4.1")
         (lambda: quadctl.Controller("lqr"), r"controller must be one of"),
         (lambda: quadctl.Controller("rbfnn-intsmc", rate_hz=0), r"rate_hz must be finite and > 0"),
         (lambda: quadctl.Controller("rbfnn-intsmc", rate_hz=float("inf")), r"rate_hz must be finite and > 0"),
-        (lambda: quadctl.Controller("rbfnn-intsmc", rate_hz="fast"), r"rate_hz must be a number"),
+        (lambda: quadctl.Controller("rbfnn-intsmc", rate_hz="fast"), r"rate_hz must be a real number"),
         (lambda: quadctl.Controller().update(0.0, np.zeros(11), np.zeros(12)), r"state must have 12 values, got 11"),
         (lambda: quadctl.Controller().update(0.0, np.zeros(12), np.zeros(3)), r"setpoint must have 12 values, got 3"),
         (lambda: quadctl.Controller().update(0.0, np.full(12, np.nan), np.zeros(12)), r"state\[0\] \(x\) is nan"),

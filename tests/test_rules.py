@@ -83,10 +83,20 @@ def test_validate_flight_names_the_field_of_a_raw_config():
 
 
 def test_number_of_periods_is_checked_by_the_core():
-    with pytest.raises(ParameterError, match=r"Scenario\.duration must be such that 1 <= round\(duration \* rate_hz\)"):
+    with pytest.raises(
+        ParameterError, match=r"Scenario\.duration = 0\.0004 s at rate_hz = 1000 Hz is 0 control periods"
+    ):
         CALM.replace(duration=0.0004)
-    with pytest.raises(ParameterError, match=r"Scenario\.duration must be such that"):
+    with pytest.raises(
+        ParameterError,
+        match=r"is 100001000 control periods \(round\(duration \* rate_hz\)\); a flight has 1 to 100000000",
+    ):
         CALM.replace(duration=1.0e5 + 1.0, rate_hz=1000.0)
+    with pytest.raises(ParameterError, match=r"rate_hz = 1000000000 Hz is 1000000000 control periods") as info:
+        CALM.replace(duration=1.0, rate_hz=1e9)  # the count, not the duration, is what is out of range
+    assert info.value.field == "Scenario.duration"
+    with pytest.raises(ParameterError, match=r"Scenario\.substeps must be an integer in \[1, 1000\], got -1"):
+        CALM.replace(substeps=-1)  # as written, not as an unsigned count
     assert CALM.replace(duration=0.0005).steps == 1  # round half away from zero, as the core
 
 

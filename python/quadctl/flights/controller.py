@@ -11,7 +11,7 @@ from .. import _core
 from ..errors import ParameterError
 from ..model.config import gains_config, params_config
 from ..model.labels import check_controller
-from ..model.params import Gains, QuadParams
+from ..model.params import Gains, QuadParams, check_real
 from ..model.vehicles import Vehicle
 from ..model.vehicles import vehicle as preset
 
@@ -68,9 +68,7 @@ class Controller:
             raise ParameterError(f"params must be a QuadParams, got {type(self.params).__name__}")
         if rate_hz is None:
             rate_hz = 1000.0 if self.vehicle.actuators is None else 500.0
-        if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)):
-            raise ParameterError(f"rate_hz must be a number > 0, got {rate_hz!r}")
-        self.rate_hz = float(rate_hz)
+        self.rate_hz = check_real("", "rate_hz", rate_hz)  # its range is the core's
         if gains is None:
             gains = Vehicle(self.vehicle.name, self.params, self.vehicle.actuators).gains(self.name, self.rate_hz)
         self.gains = gains

@@ -44,6 +44,8 @@ __all__ = [
     "check_recording",
     "format_bytes",
     "record_every",
+    "ROW_BYTES",
+    "check_rows",
 ]
 
 STATE_BYTES_PER_SAMPLE: int = _core.BYTES_PER_SAMPLE
@@ -55,6 +57,29 @@ def bytes_per_flight(scenario, record: str | int = "full") -> int:
     """Memory the arrays of one flight of ``scenario`` take with recording mode ``record``
     (the metrics row adds about 1 kB in every mode)."""
     return recorded_bytes(scenario.steps, record_every(record))
+
+
+ROW_BYTES = 12_000
+"""What a batch's row of metrics takes while the batch collects its rows (about 90 values in a
+dict, then the table's columns): the peak of ``tracemalloc`` over a metrics-only sweep of 8,000
+flights, rounded up."""
+
+
+def check_rows(n: int, what: str) -> None:
+    """Refuse a batch of ``n`` flights whose rows alone would not fit in memory, before anything
+    flies (a sweep of 10**9 flights would otherwise fly for hours while its rows fill memory).
+    The message names the size and says how to split the sweep."""
+    needed = n * ROW_BYTES
+    available, source = available_memory()
+    if available is None or needed <= available:
+        return
+    fits = max(1, available // (2 * ROW_BYTES))
+    raise ParameterError(
+        f"{what} would keep {format_bytes(needed)} of metrics rows ({n:,} flights of {ROW_BYTES:,} bytes), more than "
+        f"the {format_bytes(available)} this process can still allocate ({source}); fly at most about {fits:,} "
+        "flights a call (a sweep with out_dir resumes and extends: call it again with a larger n)",
+        "n",
+    )
 
 
 def record_every(record: object) -> int | None:

@@ -336,8 +336,9 @@ def load_controller(spec: str) -> object:
 
     try:
         module = importlib.import_module(module_name)
-    except ImportError as e:
-        raise ParameterError(f"--controller {spec!r}: cannot import {module_name!r} ({e})") from None
+    except Exception as e:  # a missing module, or one whose own code fails as it is imported
+        why = f"{type(e).__name__}: {e}"
+        raise ParameterError(f"--controller {spec!r}: cannot import {module_name!r} ({why})") from None
     obj: object = module
     for part in attr.split("."):
         try:

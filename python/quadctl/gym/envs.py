@@ -294,8 +294,30 @@ def _check_render_mode(render_mode: str | None) -> None:
         raise ParameterError(f"quadctl environments do not render (render_mode must be None, got {render_mode!r})")
 
 
+RESET_OPTIONS = ("initial_state",)
+"""The keys ``reset(options=...)`` takes; another (a misspelt one) is refused, not ignored."""
+
+
+def _real_actions(action: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """``action`` as a float64 array of ``shape``, or a :class:`ParameterError` saying why not:
+    complex numbers are refused (numpy would drop their imaginary part), and so is any other
+    shape (a (2, 2) action is not 4 commands)."""
+    a = np.asarray(action)
+    if np.iscomplexobj(a):
+        raise ParameterError(f"{what} must be real numbers, got complex ones (their imaginary part would be lost)")
+    if a.shape != shape:
+        raise ParameterError(f"{what} must have shape {shape}, got {a.shape}")
+    try:
+        return a.astype(np.float64, copy=False)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{what} must be numbers, got an array of {a.dtype}") from None
+
+
 def _initial_states(cfg: EnvConfig, rng: np.random.Generator, n: int, options: dict | None) -> tuple:
     states, seeds = cfg.draw_initial_states(rng, n)
+    unknown = sorted(set(options or {}) - set(RESET_OPTIONS))
+    if unknown:
+        raise ParameterError(f"reset: unknown option {unknown[0]!r}; the options are {', '.join(RESET_OPTIONS)}")
     if options and options.get("initial_state") is not None:
         given = np.asarray(options["initial_state"], dtype=np.float64)
         if given.shape not in ((12,), (n, 12)):
@@ -337,7 +359,7 @@ class QuadEnv(gymnasium.Env):
         return obs, self._info(obs)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
-        a = np.asarray(action, dtype=np.float64).reshape(1, 4)
+        a = _real_actions(action, (4,), "action").reshape(1, 4)
         obs, reward, terminated, truncated = self._episodes.step(a)
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info(obs[0])
 
@@ -386,7 +408,8 @@ class QuadVecEnv(VectorEnv):
             states, seeds = self.config.draw_initial_states(self.np_random, len(which))
             self._episodes.reset(which.astype(np.int64), states, seeds)
             skip = self._ended
-        obs, reward, terminated, truncated = self._episodes.step(np.asarray(actions), skip)
+        a = _real_actions(actions, (self.num_envs, 4), "actions")
+        obs, reward, terminated, truncated = self._episodes.step(a, skip)
         self._ended = terminated | truncated
         return obs, reward, terminated, truncated, {}
 

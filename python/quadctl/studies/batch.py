@@ -21,6 +21,7 @@ import hashlib
 import json
 import math
 import os
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -30,7 +31,14 @@ import numpy as np
 
 from .. import _core
 from ..errors import ParameterError
-from ..flights.memory import STATE_BYTES_PER_SAMPLE, bytes_per_flight, check_recording, record_every, recorded_bytes
+from ..flights.memory import (
+    STATE_BYTES_PER_SAMPLE,
+    bytes_per_flight,
+    check_recording,
+    check_rows,
+    record_every,
+    recorded_bytes,
+)
 from ..flights.python_controllers import (
     check_any_controller,
     controller_label,
@@ -158,7 +166,13 @@ def _csv_value(v: object) -> object:
     return v
 
 
+_EMPTY_TABLE = {"index": np.int64, "controller": object, "status": object, "t_end": np.float64, "message": object}
+"""The columns every batch has, even one of no flights."""
+
+
 def _table(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    if not rows:
+        return {k: np.zeros(0, dtype=dtype) for k, dtype in _EMPTY_TABLE.items()}
     keys: list[str] = []
     for r in rows:
         for k in r:
@@ -174,12 +188,34 @@ def _table(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
     return table
 
 
-def _default_workers(workers: int | None) -> int:
-    if workers is None:
+MAX_WORKERS = 1024
+"""Most workers a batch may ask for; more is refused (it is no machine's count of cores)."""
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system says, else all)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
         return os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ParameterError(f"workers must be an integer >= 1 or None, got {workers!r}")
-    return workers
+
+
+def _default_workers(workers: int | None) -> int:
+    """``workers`` threads (and processes, for Python controllers): all usable cores by default;
+    more than the cores is capped to them with a warning (a worker more than a core only waits,
+    and each costs a thread or a process); more than :data:`MAX_WORKERS` is refused."""
+    cores = usable_cores()
+    if workers is None:
+        return cores
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not 1 <= workers <= MAX_WORKERS:
+        raise ParameterError(f"workers must be an integer in [1, {MAX_WORKERS}] or None, got {workers!r}", "workers")
+    if workers > cores:
+        warnings.warn(
+            f"workers={workers} is more than the {cores} cores this process may use; flying on {cores}",
+            stacklevel=3,
+        )
+        return cores
+    return int(workers)
 
 
 def _fly_chunk(
@@ -263,6 +299,7 @@ def simulate(
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ParameterError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     steps = [s.steps for s in scenarios]
+    check_rows(len(scenarios), f"batch.simulate of {len(scenarios):,} flights")
     check_recording(
         lambda k: sum(recorded_bytes(n, k) for n in steps), every, f"batch.simulate of {len(scenarios)} flights"
     )
@@ -324,8 +361,10 @@ def _draw(name: str, spec: Any, rng: np.random.Generator) -> float:
         if kind == "choice":
             (values,) = args
             return float(values[int(rng.integers(len(values)))])
-    except (TypeError, ValueError) as e:
-        raise ParameterError(f"vary[{name!r}]: bad arguments for {kind!r}: {args!r} ({e})") from None
+    except (TypeError, ValueError, OverflowError, KeyError, IndexError) as e:
+        raise ParameterError(
+            f"vary[{name!r}]: bad arguments for {kind!r}: {args!r} ({type(e).__name__}: {e})"
+        ) from None
     raise ParameterError(f"vary[{name!r}]: unknown distribution {kind!r}; use uniform, normal, lognormal or choice")
 
 
@@ -551,6 +590,7 @@ def monte_carlo(
         raise ParameterError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     workers = _default_workers(workers)
     steps = scenario.steps
+    check_rows(int(n), f"monte_carlo of {int(n):,} flights")
     check_recording(lambda k: int(n) * recorded_bytes(steps, k), every, f"monte_carlo of {int(n)} flights")
     if out_dir is not None and (not isinstance(out_dir, (str, os.PathLike)) or not os.fspath(out_dir)):
         raise ParameterError(f"out_dir must name a folder (a non-empty path), got {out_dir!r}", "out_dir")

@@ -23,6 +23,20 @@ pub const MAX_STEPS: u64 = 100_000_000;
 /// Most RK4 steps per control period.
 pub const MAX_SUBSTEPS: usize = 1000;
 
+/// The substep count `count` (RK4 steps per control period) if it is in `[1, MAX_SUBSTEPS]`;
+/// a signed count, so that a negative one is reported as written.
+pub fn substeps_from(count: i64) -> Result<usize, CoreError> {
+    if (1..=MAX_SUBSTEPS as i64).contains(&count) {
+        Ok(count as usize)
+    } else {
+        Err(CoreError::OutOfRange {
+            field: "substeps",
+            value: count as f64,
+            allowed: "an integer in [1, 1000]",
+        })
+    }
+}
+
 /// Everything a flight needs except the controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Flight {
@@ -55,21 +69,16 @@ impl Flight {
         self.disturbances.validate()?;
         check_rate(self.rate_hz)?;
         positive("duration", self.duration)?;
-        if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
-            return Err(CoreError::OutOfRange {
-                field: "substeps",
-                value: self.substeps as f64,
-                allowed: "an integer in [1, 1000]",
-            });
-        }
+        substeps_from(self.substeps as i64)?;
         self.plant
             .validate(1.0 / (self.rate_hz * self.substeps as f64))?;
         let steps = round(self.duration * self.rate_hz);
         if !(1.0..=MAX_STEPS as f64).contains(&steps) {
-            return Err(CoreError::OutOfRange {
-                field: "duration",
-                value: self.duration,
-                allowed: "such that 1 <= round(duration * rate_hz) <= 1e8",
+            return Err(CoreError::PeriodCount {
+                duration: self.duration,
+                rate_hz: self.rate_hz,
+                periods: steps,
+                max: MAX_STEPS as f64,
             });
         }
         self.disturbances.check_onsets(self.duration)?;

@@ -40,6 +40,14 @@ pub enum CoreError {
         field: &'static str,
         names: &'static [&'static str],
     },
+    /// A flight of `periods = round(duration * rate_hz)` control periods, outside `[1, max]`:
+    /// the error is the duration's, and says what the count came to.
+    PeriodCount {
+        duration: f64,
+        rate_hz: f64,
+        periods: f64,
+        max: f64,
+    },
     /// A gain too large for the control rate: `gain * h` (or the quantity `what` built from
     /// it) must stay below `limit` for the discrete-time law to be stable at `rate_hz`.
     TooFastForRate {
@@ -61,6 +69,7 @@ impl CoreError {
             | CoreError::WrongCount { field, .. }
             | CoreError::UnknownName { field, .. }
             | CoreError::TooFastForRate { field, .. } => field,
+            CoreError::PeriodCount { .. } => "duration",
         }
     }
 }
@@ -109,6 +118,16 @@ impl fmt::Display for CoreError {
                 }
                 Ok(())
             }
+            CoreError::PeriodCount {
+                duration,
+                rate_hz,
+                periods,
+                max,
+            } => write!(
+                f,
+                "duration = {duration} s at rate_hz = {rate_hz} Hz is {periods:.0} control periods \
+                 (round(duration * rate_hz)); a flight has 1 to {max:.0}"
+            ),
             CoreError::TooFastForRate {
                 field,
                 what,

@@ -9,7 +9,7 @@ use numpy::{
 };
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::PyDict;
+use pyo3::types::{PyComplex, PyDict, PyFloat, PyInt, PyList, PyTuple};
 use quadctl_core::controller::{GainDefault, GainField, GainRange, GAIN_FIELDS};
 use quadctl_core::disturbance::{Disturbances, NoiseConfig};
 use quadctl_core::mixer::Layout;
@@ -273,9 +273,42 @@ pub fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<[f
     }
 }
 
+/// Whether `obj` holds complex numbers: a complex number, an array of a complex dtype, or a
+/// sequence with one among its items. Such input is refused where real input is expected (numpy
+/// would drop the imaginary part with only a warning).
+pub fn is_complex(obj: &Bound<'_, PyAny>) -> bool {
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        return obj
+            .try_iter()
+            .is_ok_and(|mut items| items.any(|item| item.is_ok_and(|i| complex_scalar(&i))));
+    }
+    complex_scalar(obj)
+}
+
+/// A Python complex, or a numpy array or scalar of a complex dtype (`dtype.kind == "c"`).
+/// Floats and integers are answered without a look-up (the common items of a list).
+fn complex_scalar(obj: &Bound<'_, PyAny>) -> bool {
+    if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
+        return false;
+    }
+    if obj.is_instance_of::<PyComplex>() {
+        return true;
+    }
+    obj.getattr("dtype")
+        .and_then(|d| d.getattr("kind"))
+        .and_then(|k| k.extract::<String>())
+        .is_ok_and(|k| k == "c")
+}
+
 /// [`fixed`] of anything but a 1-D native float64 numpy array.
 #[inline(never)]
 fn fixed_general<const N: usize>(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; N]> {
+    if is_complex(obj) {
+        return Err(field_error(
+            field,
+            format!("{field} must be real numbers, got complex ones (their imaginary part would be lost)"),
+        ));
+    }
     if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
         let n = arr.len();
         let mut out = [0.0; N];
@@ -556,9 +589,8 @@ pub fn flight(d: &Bound<'_, PyDict>) -> PyResult<Flight> {
             .map_err(|_| parameter_error(format!("flight.{key} must be a dict")))
     };
     let s0: [f64; 12] = get_fixed::<12>(d, c, "initial_state")?;
-    let substeps: i64 = get(d, c, "substeps")?;
-    // A negative count is out of range like 0 (Flight::validate names it and the range).
-    let substeps = usize::try_from(substeps).unwrap_or(0);
+    let substeps =
+        quadctl_core::closed_loop::substeps_from(get(d, c, "substeps")?).map_err(core_error)?;
     Flight {
         params: params(&sub("params")?)?,
         trajectory: trajectory(&sub("trajectory")?)?,

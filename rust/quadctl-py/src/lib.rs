@@ -24,7 +24,7 @@ use quadctl_core::dynamics::{self, External};
 use quadctl_core::{mixer, noise, RefSample, State, Trajectory};
 
 use crate::convert::{fixed, vec3};
-use crate::errors::{guarded, internal_error, parameter_error};
+use crate::errors::{field_error, guarded, internal_error, parameter_error};
 
 /// The 3x3 matrix `m` as a numpy array.
 fn matrix3<'py>(
@@ -243,6 +243,9 @@ struct PyController {
     rate_hz: f64,
     /// The arrays `update` returned, written again once their caller has dropped them.
     outputs: recycled::RecycledArrays<4>,
+    /// The `t` of the last update since construction or `reset` (NaN: none yet). Each update
+    /// is one control period later than the one before, so `t` must increase.
+    last_t: f64,
 }
 
 #[pymethods]
@@ -273,6 +276,7 @@ impl PyController {
             kind,
             rate_hz,
             outputs: recycled::RecycledArrays::new(py),
+            last_t: f64::NAN,
         })
     }
 
@@ -320,12 +324,24 @@ impl PyController {
         let out = out
             .map(|o| convert::OutArray::of::<4>(o, "Controller.update(out=...)").map(|a| (o, a)))
             .transpose()?;
+        // A non-finite t is the guard's to name; a finite one must come after the last.
+        if t.is_finite() && t <= self.last_t {
+            return Err(field_error(
+                "t",
+                format!(
+                    "Controller.update: t = {t} is not after the last update's t = {}; the controller is \
+                     unchanged (each update is the next control period; reset() starts again)",
+                    self.last_t
+                ),
+            ));
+        }
         let inner = &mut self.inner;
         let u = guarded("Controller.update", || inner.try_update(t, &s, &r))
             .map_err(internal_error)?
             .map_err(|fault| {
                 parameter_error(format!("Controller.update: {}", fault_message(&fault)))
             })?;
+        self.last_t = t;
         match out {
             Some((out, target)) => {
                 target.write(&u)?;
@@ -337,6 +353,7 @@ impl PyController {
 
     fn reset(&mut self) {
         self.inner.reset();
+        self.last_t = f64::NAN;
     }
 
     /// What the last update computed besides its output.

@@ -294,6 +294,12 @@ fn read_output(out: &Bound<'_, PyAny>) -> Result<[f64; 4], String> {
             let comma = if dims.len() == 1 { "," } else { "" };
             return Err(format!("an array of shape ({}{comma})", dims.join(", ")));
         }
+        if crate::convert::is_complex(out) {
+            return Err(format!(
+                "complex numbers (dtype {}): the imaginary part would be lost",
+                dtype_name(arr)
+            ));
+        }
         // Another dtype: convert like numpy does (a non-numeric dtype fails here).
         let as_f64 = out
             .call_method1("astype", ("float64",))
@@ -308,6 +314,9 @@ fn read_output(out: &Bound<'_, PyAny>) -> Result<[f64; 4], String> {
         let mut u = [0.0; 4];
         for (i, v) in u.iter_mut().enumerate() {
             let item = out.get_item(i).map_err(|_| "an unreadable sequence")?;
+            if crate::convert::is_complex(&item) {
+                return Err(format!("a complex number as output[{i}]"));
+            }
             *v = item.extract::<f64>().map_err(|_| {
                 format!(
                     "a {} as output[{i}]",
