@@ -14,6 +14,7 @@ by channel. Every function returns a :class:`matplotlib.figure.Figure`; none of 
 | :func:`control_inputs` | T, tau1, tau2, tau3 | Fig. 9 |
 | :func:`noise` | the applied noise on the six channels | Fig. 10 |
 | :func:`rotor_speeds` | the four rotor speeds, their commands and limits | (real vehicles) |
+| :func:`animate` | a GIF or MP4 of the flight in 3-D (:mod:`~quadctl.analysis.animation`) | |
 
 :func:`save_figures` writes the five result figures as PNG files. When no display is available
 (and no backend was chosen), matplotlib is switched to the non-interactive "Agg" backend.
@@ -37,6 +38,7 @@ from ..flights.result import SimResult
 from ..model.labels import CHANNELS, file_stem
 from ..model.scenario import Scenario
 from ..reference.metrics import METRIC_UNITS
+from .animation import animate
 
 if TYPE_CHECKING:  # annotations only: matplotlib is imported when a figure is drawn
     from matplotlib.axes import Axes
@@ -44,6 +46,7 @@ if TYPE_CHECKING:  # annotations only: matplotlib is imported when a figure is d
 
 __all__ = [
     "FIGURES",
+    "animate",
     "attitude_tracking",
     "control_inputs",
     "noise",
