@@ -1,6 +1,7 @@
 """The ``quadctl`` command line.
 
-``quadctl run SCENARIO`` flies one scenario and writes arrays, metrics and figures;
+``quadctl run SCENARIO`` flies one scenario and writes arrays, metrics and figures (and, with
+``--animate``, each flight as a GIF);
 ``quadctl scenarios`` lists what ships; ``quadctl reproduce`` regenerates the paper's
 simulation section; ``quadctl sweep`` runs a Monte Carlo sweep.
 """
@@ -13,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..analysis import plot
+from ..analysis.animation import animate
 from ..analysis.metrics import metrics_table
 from ..errors import QuadctlError
 from ..flights.python_controllers import load_controller
@@ -43,6 +45,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         written.append(save_metrics(r, out / f"{stem}.json"))
         if args.csv:
             written.append(save_csv(r, out / f"{stem}.csv"))
+        if args.animate:
+            written.append(animate(r, out / f"{stem}.gif", fps=args.fps, speed=args.speed))
         if not r.completed:
             print(f"{r.controller}: {r.status} - {r.message}", file=sys.stderr)
         results.append(r)
@@ -107,6 +111,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--backend", choices=BACKENDS, default="rust")
     run.add_argument("--out", default="out", help="output folder (default ./out)")
     run.add_argument("--csv", action="store_true", help="also write every sample of each flight as a .csv file")
+    run.add_argument(
+        "--animate", action="store_true", help="also write each flight in 3-D as a .gif (quadctl.plot.animate)"
+    )
+    run.add_argument("--fps", type=float, default=15.0, help="frames per second of --animate (default 15)")
+    run.add_argument(
+        "--speed", type=float, default=1.0, help="--animate's simulated seconds per second shown (default 1)"
+    )
     run.set_defaults(func=_cmd_run)
 
     sc = sub.add_parser("scenarios", help="list the shipped scenarios")

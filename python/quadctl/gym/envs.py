@@ -28,6 +28,7 @@ from ..model.scenario import Axis, Harmonic, Scenario
 from ..model.scenario_files import resolve_scenario
 from ..model.vehicles import Vehicle
 from ..model.vehicles import vehicle as preset
+from .render import RENDER_MODES, EnvRenderer
 
 __all__ = [
     "TASKS",
@@ -287,8 +288,14 @@ def _spaces(episodes: Any) -> tuple[spaces.Box, spaces.Box]:
 
 
 def _check_render_mode(render_mode: str | None) -> None:
-    if render_mode is not None:
-        raise ParameterError(f"quadctl environments do not render (render_mode must be None, got {render_mode!r})")
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        modes = ", ".join(map(repr, RENDER_MODES))
+        raise ParameterError(f"render_mode must be None or one of {modes}, got {render_mode!r}", "render_mode")
+
+
+def _render_metadata(metadata: dict[str, Any], cfg: EnvConfig) -> dict[str, Any]:
+    """The class's metadata with ``render_fps``: one frame per policy step."""
+    return {**metadata, "render_fps": cfg.policy_rate_hz}
 
 
 def _initial_states(cfg: EnvConfig, rng: np.random.Generator, n: int, options: dict | None) -> tuple:
@@ -304,16 +311,19 @@ def _initial_states(cfg: EnvConfig, rng: np.random.Generator, n: int, options: d
 class QuadEnv(gymnasium.Env):
     """One vehicle (docs/gym.md): ``QuadEnv(task="hover", **options)`` with the options of
     :func:`make_config`. ``reset(seed=..., options={"initial_state": s0})`` replays an episode bit
-    for bit; ``info`` holds the time ``t`` (s) and the position error ``position_error`` (m)."""
+    for bit; ``info`` holds the time ``t`` (s) and the position error ``position_error`` (m).
+    ``render_mode="rgb_array"``: :meth:`render` draws the vehicle (docs/gym.md)."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": RENDER_MODES}
 
     def __init__(self, task: str = "hover", render_mode: str | None = None, **options: Any) -> None:
         _check_render_mode(render_mode)
         self.config = make_config(task, **options)
         self._episodes = self.config.episodes(1)
         self.observation_space, self.action_space = _spaces(self._episodes)
-        self.render_mode = None
+        self.render_mode = render_mode
+        self.metadata = _render_metadata(self.metadata, self.config)
+        self._renderer = None if render_mode is None else EnvRenderer(self.config, 1)
 
     @property
     def hover_action(self) -> np.ndarray:
@@ -330,37 +340,69 @@ class QuadEnv(gymnasium.Env):
         super().reset(seed=seed)
         states, seeds = _initial_states(self.config, self.np_random, 1, options)
         self._episodes.reset(np.zeros(1, dtype=np.int64), states, seeds)
+        if self._renderer is not None:
+            self._renderer.clear()
+            self._renderer.record(self._episodes.states())
         obs = self._episodes.observe()[0]
         return obs, self._info(obs)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         a = np.asarray(action, dtype=np.float64).reshape(1, 4)
         obs, reward, terminated, truncated = self._episodes.step(a)
+        if self._renderer is not None:
+            self._renderer.record(self._episodes.states())
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info(obs[0])
 
     def _info(self, obs: np.ndarray) -> dict[str, float]:
         return {"t": float(self._episodes.times()[0]), "position_error": float(np.linalg.norm(obs[0:3]))}
+
+    def render(self) -> np.ndarray | None:
+        """The vehicle now, ``(360, 480, 3)`` uint8 (``render_mode="rgb_array"``; else None)."""
+        if self._renderer is None:
+            gymnasium.logger.warn("render() without a render_mode: make the environment with render_mode='rgb_array'")
+            return None
+        return self._renderer.frame(0, self._episodes.states()[0], float(self._episodes.times()[0]))
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+        super().close()
 
 
 class QuadVecEnv(VectorEnv):
     """``num_envs`` vehicles stepped together in one call into Rust (docs/gym.md), numpy arrays in
     and out, with next-step autoreset: the step after an episode ends starts a new one (its
     action is ignored; reward 0, not terminated, not truncated). ``reset(seed=...)`` replays
-    every vehicle's episodes bit for bit."""
+    every vehicle's episodes bit for bit. ``render_mode="rgb_array"``: :meth:`render` draws the
+    first ``render_envs`` vehicles (default all), a frame each."""
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"render_modes": RENDER_MODES, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, task: str = "hover", render_mode: str | None = None, **options: Any) -> None:
+    def __init__(
+        self,
+        num_envs: int = 1,
+        task: str = "hover",
+        render_mode: str | None = None,
+        render_envs: int | None = None,
+        **options: Any,
+    ) -> None:
         _check_render_mode(render_mode)
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ParameterError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if render_envs is None:
+            render_envs = int(num_envs)
+        if isinstance(render_envs, bool) or not isinstance(render_envs, (int, np.integer)) or render_envs < 1:
+            raise ParameterError(f"render_envs must be an integer >= 1, got {render_envs!r}", "render_envs")
         self.config = make_config(task, **options)
         self.num_envs = int(num_envs)
         self._episodes = self.config.episodes(self.num_envs)
         self.single_observation_space, self.single_action_space = _spaces(self._episodes)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.render_mode = None
+        self.render_mode = render_mode
+        self.metadata = _render_metadata(self.metadata, self.config)
+        count = min(int(render_envs), self.num_envs)
+        self._renderer = None if render_mode is None else EnvRenderer(self.config, count)
         self._ended = np.zeros(self.num_envs, dtype=np.bool_)
         self._all = np.arange(self.num_envs, dtype=np.int64)
 
@@ -374,6 +416,9 @@ class QuadVecEnv(VectorEnv):
         states, seeds = _initial_states(self.config, self.np_random, self.num_envs, options)
         self._episodes.reset(self._all, states, seeds)
         self._ended[:] = False
+        if self._renderer is not None:
+            self._renderer.clear()
+            self._renderer.record(self._episodes.states())
         return self._episodes.observe(), {}
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
@@ -383,9 +428,26 @@ class QuadVecEnv(VectorEnv):
             states, seeds = self.config.draw_initial_states(self.np_random, len(which))
             self._episodes.reset(which.astype(np.int64), states, seeds)
             skip = self._ended
+            if self._renderer is not None:
+                self._renderer.clear(which)
         obs, reward, terminated, truncated = self._episodes.step(np.asarray(actions), skip)
         self._ended = terminated | truncated
+        if self._renderer is not None:
+            self._renderer.record(self._episodes.states())
         return obs, reward, terminated, truncated, {}
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """A frame ``(360, 480, 3)`` uint8 of each of the first ``render_envs`` vehicles, as a tuple
+        (gymnasium's ``VectorEnv.render``); None without a render_mode."""
+        if self._renderer is None:
+            gymnasium.logger.warn("render() without a render_mode: make the environment with render_mode='rgb_array'")
+            return None
+        states, times = self._episodes.states(), self._episodes.times()
+        return tuple(self._renderer.frame(k, states[k], float(times[k])) for k in range(self._renderer.count))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
 
 
 class HoverEnv(QuadEnv):
