@@ -233,3 +233,122 @@ def test_a_pd_policy_on_the_attitude_mode_flies_the_crazyflie_helix():
     assert truncated.all()  # all 16 flew the 30 s helix
     assert np.mean(errors) < 0.01 and np.max(errors) < 0.1
     assert (returns > 2900).all()
+
+
+# --------------------------------------------------------------------------------------------
+# Rendering (render_mode="rgb_array")
+# --------------------------------------------------------------------------------------------
+
+
+def _red_centroid(frame: np.ndarray) -> np.ndarray:
+    """(column, row) of the mean of the pixels in the vehicle's nose colour (nothing else is red)."""
+    r, g, b = (frame[:, :, i].astype(int) for i in range(3))
+    rows, cols = np.nonzero((r > 150) & (g < 110) & (b < 110))
+    assert len(rows) > 10
+    return np.array([cols.mean(), rows.mean()])
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_rendering_environments_pass_the_checker_and_its_render_check(env_id):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gymnasium.make(env_id, render_mode="rgb_array", vehicle="crazyflie")
+    assert env.metadata["render_modes"] == ["rgb_array"] and env.metadata["render_fps"] == 100.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
+    env.reset(seed=0)
+    frame = env.render()
+    assert isinstance(frame, np.ndarray) and frame.shape == (360, 480, 3) and frame.dtype == np.uint8
+    env.close()
+
+
+def test_a_frame_shows_the_vehicle_where_it_is():
+    env = QuadEnv("hover", render_mode="rgb_array", vehicle="crazyflie", target=(0.0, 0.0, 1.0, 0.0))
+    at_target = (0.0, 0.0, 1.0) + (0.0,) * 9
+    away = (0.45, -0.45, 0.6) + (0.0,) * 9
+    env.reset(seed=0, options={"initial_state": at_target})
+    f_target = env.render()
+    view = env._renderer._view
+    c_target = np.array(view.pixel((0.0, 0.0, 1.0)))
+    env.reset(seed=0, options={"initial_state": away})
+    f_away = env.render()
+    c_away = np.array(view.pixel(away[:3]))
+    assert (f_target != f_away).any()
+    drawn_arm = view.scale * env.config.scenario.params.d
+    arm = max(np.linalg.norm(np.array(view.pixel((drawn_arm, 0.0, 1.0))) - c_target), 3.0)
+    assert np.linalg.norm(c_target - c_away) > 3 * arm  # far apart, in pixels too
+    for frame, centre in ((f_target, c_target), (f_away, c_away)):
+        assert np.linalg.norm(_red_centroid(frame) - centre) < 1.5 * arm
+    env.reset(seed=0, options={"initial_state": at_target})
+    assert np.array_equal(env.render(), f_target)  # the same state, the same frame
+
+
+def test_the_trail_follows_the_steps_and_restarts_with_an_episode():
+    env = QuadEnv("hover", render_mode="rgb_array", policy_rate_hz=50.0)
+    env.reset(seed=1)
+    renderer = env._renderer
+    assert len(renderer.trail(0)) == 1
+    for _ in range(80):
+        env.step(env.hover_action)
+    trail = renderer.trail(0)
+    assert len(trail) == 50  # one second of policy steps
+    assert np.array_equal(trail[-1], env.state[0:3])
+    env.reset(seed=2)
+    assert len(renderer.trail(0)) == 1 and np.array_equal(renderer.trail(0)[0], env.state[0:3])
+
+
+def test_the_vector_environment_renders_a_frame_per_vehicle():
+    n = 4
+    envs = QuadVecEnv(n, "track", render_mode="rgb_array", render_envs=3, duration=0.2)
+    s0 = np.array(envs.config.initial_state)
+    starts = np.stack([s0, s0, s0 + np.eye(12)[0] * 0.5, s0])
+    envs.reset(seed=0, options={"initial_state": starts})
+    for _ in range(5):
+        envs.step(np.zeros((n, 4), dtype=np.float32))
+    frames = envs.render()
+    assert isinstance(frames, tuple) and len(frames) == 3
+    assert all(f.shape == (360, 480, 3) and f.dtype == np.uint8 for f in frames)
+    assert np.array_equal(frames[0], frames[1]) and not np.array_equal(frames[0], frames[2])
+    # next-step autoreset starts the ended vehicles' trails anew
+    for _ in range(30):
+        _, _, terminated, truncated, _ = envs.step(np.zeros((n, 4), dtype=np.float32))
+        if (terminated | truncated).any():
+            break
+    ended = np.flatnonzero(terminated | truncated)
+    assert (ended < 3).any()  # the 0.2 s episodes end within the loop
+    envs.step(np.zeros((n, 4), dtype=np.float32))
+    for k in ended[ended < 3]:
+        assert len(envs._renderer.trail(int(k))) == 1
+    envs.close()
+
+
+def test_render_mode_is_checked_and_without_one_there_is_nothing_to_render():
+    with pytest.raises(quadctl.ParameterError, match="render_mode must be None or one of 'rgb_array'"):
+        QuadVecEnv(2, "hover", render_mode="human")
+    with pytest.raises(quadctl.ParameterError, match="render_envs"):
+        QuadVecEnv(2, "hover", render_mode="rgb_array", render_envs=0)
+    env = QuadEnv("hover")
+    env.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert env.render() is None
+
+
+def test_not_rendering_never_loads_matplotlib():
+    """render_mode=None: many steps of both environments and no drawing library in the process."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np, quadctl.gym as g\n"
+        "env = g.QuadEnv('track'); env.reset(seed=0)\n"
+        "for _ in range(500): env.step(env.hover_action)\n"
+        "envs = g.QuadVecEnv(64, 'hover', duration=0.5); envs.reset(seed=0)\n"
+        "a = np.zeros((64, 4), dtype=np.float32)\n"
+        "for _ in range(2000): envs.step(a)\n"
+        "assert env._renderer is None and envs._renderer is None\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'PIL')))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
