@@ -102,6 +102,13 @@ pub fn vehicle_gains(
         return Ok(paper);
     };
     let thrust_max = 4.0 * p.b * act.omega_max * act.omega_max;
+    if !thrust_max.is_finite() {
+        return Err(CoreError::OutOfRange {
+            field: "actuators.omega_max",
+            value: act.omega_max,
+            allowed: "such that the rotors' thrust 4 b omega_max^2 is a finite number",
+        });
+    }
     if thrust_max <= 1.05 * p.m * p.g {
         return Err(CoreError::OutOfRange {
             field: "actuators.omega_max",
@@ -121,7 +128,7 @@ pub fn vehicle_gains(
     let adapt = lam * lam / basis_norm2_at_rest(&paper);
     let i_min = p.ixx.min(p.iyy).min(p.izz);
     let tilt = acos((1.1 / twr).min(1.0)).min(35.0 * core::f64::consts::PI / 180.0);
-    Ok(Gains {
+    let gains = Gains {
         lam,
         kv: 2.0 * lam,
         adapt,
@@ -143,6 +150,13 @@ pub fn vehicle_gains(
         network_inputs: NetworkInputs::Errors,
         accel_ff: 1.0,
         ..paper
+    };
+    // A vehicle within every range can still be too extreme for the rule (a gain overflows):
+    // the vehicle is at fault, not a gain its user never wrote.
+    gains.validate().map_err(|_| CoreError::Invalid {
+        field: "params",
+        reason: "the gain rule derives no valid gains for this vehicle (a derived gain is not finite or \
+                 out of its range): check its mass, inertia, arm, rotor coefficients and speed limits",
     })
 }
 
@@ -150,6 +164,32 @@ pub fn vehicle_gains(
 mod tests {
     use super::*;
     use crate::vehicle::{CRAZYFLIE, HUMMINGBIRD, PAPER, PX4_SIH, X500};
+
+    #[test]
+    fn an_extreme_vehicle_is_blamed_not_a_derived_gain() {
+        let act = CRAZYFLIE.actuators.unwrap();
+        let fast = Actuators {
+            omega_max: 1e300,
+            ..act
+        };
+        let e = vehicle_gains(
+            ControllerKind::RbfnnIntSmc,
+            &CRAZYFLIE.params,
+            Some(&fast),
+            500.0,
+        )
+        .unwrap_err();
+        assert_eq!(e.field(), "actuators.omega_max");
+        let strong = QuadParams {
+            b: 1e300,
+            ..CRAZYFLIE.params
+        };
+        let e = vehicle_gains(ControllerKind::RbfnnIntSmc, &strong, Some(&act), 500.0).unwrap_err();
+        assert!(
+            e.field().starts_with("actuators") || e.field() == "params",
+            "{e}"
+        );
+    }
 
     #[test]
     fn the_paper_keeps_the_paper_gains() {
