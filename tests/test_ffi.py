@@ -9,7 +9,6 @@ firmware``, a no-op when CI has built it already) and the C example compiled wit
 
 from __future__ import annotations
 
-import json
 import re
 import shutil
 import subprocess
@@ -18,6 +17,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import firmware_library_dir
 
 import quadctl
 
@@ -41,17 +41,9 @@ T, STATE, REF, OUT, W_NORM, F_HAT, FLAGS = 0, slice(1, 13), slice(13, 25), slice
 
 @pytest.fixture(scope="session")
 def built(tmp_path_factory):
-    if shutil.which("cargo") is None or shutil.which("cc") is None or shutil.which("nm") is None:
-        pytest.skip("needs cargo, cc and nm")
-    subprocess.run(
-        ["cargo", "build", "--quiet", "-p", "quadctl-ffi", "--no-default-features", "--profile", "firmware"],
-        cwd=ROOT,
-        check=True,
-    )
-    meta = subprocess.run(
-        ["cargo", "metadata", "--format-version", "1", "--no-deps"], cwd=ROOT, check=True, capture_output=True
-    )
-    lib_dir = Path(json.loads(meta.stdout)["target_directory"]) / "firmware"
+    if shutil.which("cc") is None or shutil.which("nm") is None:
+        pytest.skip("needs cc and nm")
+    lib_dir = firmware_library_dir()
     exe = tmp_path_factory.mktemp("ffi") / "fixed_rate_loop"
     static = lib_dir / "libquadctl_ffi.a"
     subprocess.run(["cc", *CFLAGS, str(EXAMPLE), str(static), "-lm", "-o", str(exe)], check=True)

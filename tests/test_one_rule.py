@@ -9,11 +9,8 @@ caller wrote it) and the same allowed range, word for word.
 from __future__ import annotations
 
 import ctypes
-import json
 import math
 import re
-import shutil
-import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
@@ -22,6 +19,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import firmware_library_dir
 
 import quadctl
 from quadctl import _core
@@ -516,17 +514,7 @@ QUADCTL_ERR_BAD_RATE = -5
 def c_abi():
     """The C library (the firmware build of rust/quadctl-ffi, as tests/test_ffi.py builds it),
     loaded with ctypes."""
-    if shutil.which("cargo") is None:
-        pytest.skip("needs cargo")
-    subprocess.run(
-        ["cargo", "build", "--quiet", "-p", "quadctl-ffi", "--no-default-features", "--profile", "firmware"],
-        cwd=ROOT,
-        check=True,
-    )
-    meta = subprocess.run(
-        ["cargo", "metadata", "--format-version", "1", "--no-deps"], cwd=ROOT, check=True, capture_output=True
-    )
-    lib = ctypes.CDLL(str(Path(json.loads(meta.stdout)["target_directory"]) / "firmware" / "libquadctl_ffi.so"))
+    lib = ctypes.CDLL(str(firmware_library_dir() / "libquadctl_ffi.so"))
     lib.quadctl_controller_size.restype = ctypes.c_size_t
     lib.quadctl_controller_align.restype = ctypes.c_size_t
     lib.quadctl_controller_init_vehicle.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_double]
