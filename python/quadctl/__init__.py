@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from . import errors, io
 from ._core import __version__
-from .analysis import metrics, plot
+from .analysis import Feasibility, check_trajectory, metrics, plot
 from .errors import InternalError, ParameterError, QuadctlError, ScenarioError
 from .flights import BACKENDS, Controller, ControllerOutputError, ControllerProtocol, SimResult, simulate
 from .model import (
@@ -61,6 +61,7 @@ __all__ = [
     "ControllerOutputError",
     "ControllerProtocol",
     "Disturbances",
+    "Feasibility",
     "GainRule",
     "Gains",
     "Harmonic",
@@ -77,6 +78,7 @@ __all__ = [
     "Waypoints",
     "Wind",
     "batch",
+    "check_trajectory",
     "dynamics",
     "errors",
     "io",
