@@ -29,7 +29,7 @@ from ..flights.result import SimResult
 from ..model.labels import file_stem
 from ..model.scenario import Scenario
 from ..reference.dynamics import rotation_matrix
-from ..reference.plant import _arms as rotor_arms  # the oracle's rotor placement (eq. 1 per layout)
+from ..reference.plant import rotor_arms  # the oracle's rotor placement (eq. 1 per layout)
 
 __all__ = ["FlightView", "animate", "frame_times", "vehicle_shape"]
 

@@ -33,7 +33,7 @@ __all__ = [
 ]
 
 
-def _arms(layout: str, d: float) -> list[tuple[float, float, float]]:
+def rotor_arms(layout: str, d: float) -> list[tuple[float, float, float]]:
     """``(x, y, spin)`` of rotors 1-4: ``+`` at 90, 180, 270, 0 degrees, ``x`` at 45, 135, 225,
     315 degrees, both at distance ``d``; rotors 1 and 3 have the positive yaw torque."""
     start, step = (math.pi / 2, math.pi / 2) if layout == "+" else (math.pi / 4, math.pi / 2)
@@ -49,7 +49,7 @@ def _allocation(layout: str, p: QuadParams) -> np.ndarray:
     ``b O^2`` along body z at ``(x, y)`` gives ``M_x = y F``, ``M_y = -x F``; its drag torque is
     ``spin kappa O^2``."""
     rows = [[p.b] * 4, [], [], []]
-    for x, y, spin in _arms(layout, p.d):
+    for x, y, spin in rotor_arms(layout, p.d):
         rows[1].append(y * p.b)
         rows[2].append(-x * p.b)
         rows[3].append(spin * p.kappa)
