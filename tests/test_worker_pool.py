@@ -52,6 +52,14 @@ class Segfaults(Hover):
         return super().update(t, state, setpoint)
 
 
+class SlowHover(Hover):
+    """Hovers, a millisecond of wall time a period: a flight that lasts until it is stopped."""
+
+    def update(self, t, state, setpoint):
+        time.sleep(1e-3)
+        return super().update(t, state, setpoint)
+
+
 def test_death_messages_name_the_signal_or_the_code():
     assert "SIGSEGV" in death_message(-signal.SIGSEGV)
     assert "SIGKILL" in death_message(-9)
@@ -99,16 +107,18 @@ def test_sigint_to_the_parent_alone_stops_the_batch_and_its_workers():
         import sys, time
         sys.path.insert(0, {os.path.dirname(__file__)!r})
         import quadctl
-        from test_worker_pool import Hover, short
+        from test_worker_pool import SlowHover, short
         s = short(20.0)
         print("flying", flush=True)
         try:
-            quadctl.batch.simulate([s] * 4, controller=Hover, workers=2, record="metrics")
+            quadctl.batch.simulate([s] * 4, controller=SlowHover, workers=2, record="metrics")
         except KeyboardInterrupt:
             print("interrupted", flush=True)
         """
     )
-    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, start_new_session=True)
+    p = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     assert p.stdout is not None
     assert p.stdout.readline().strip() == "flying"
     deadline = time.monotonic() + 60
@@ -117,8 +127,8 @@ def test_sigint_to_the_parent_alone_stops_the_batch_and_its_workers():
     assert len(children) >= 2, "no worker processes to stop"
     time.sleep(0.5)
     os.kill(p.pid, signal.SIGINT)  # the parent alone, not its process group
-    out, _ = p.communicate(timeout=30)
-    assert "interrupted" in out
+    out, err = p.communicate(timeout=30)
+    assert "interrupted" in out, (p.returncode, err[-2000:])
     time.sleep(0.5)
     assert not [c for c in children if _alive(c)], "a worker outlived the interrupted batch"
 
