@@ -21,7 +21,7 @@ from dataclasses import dataclass, fields
 from .. import _core
 from ..errors import ParameterError
 
-__all__ = ["QuadParams", "Gains", "check_real", "check_finite", "check_with_the_core"]
+__all__ = ["QuadParams", "Gains", "check_real", "check_with_the_core"]
 
 
 def check_real(owner: str, name: str, value: object) -> float:
@@ -36,14 +36,6 @@ def check_real(owner: str, name: str, value: object) -> float:
         return float(value)
     except OverflowError:
         return math.inf if value > 0 else -math.inf
-
-
-def check_finite(owner: str, name: str, value: object) -> float:
-    """Return ``value`` as a float, or raise naming ``owner.name`` if it is not a finite number."""
-    value = check_real(owner, name, value)
-    if not math.isfinite(value):
-        raise ParameterError(f"{owner}.{name} must be finite, got {value!r}", f"{owner}.{name}")
-    return value
 
 
 def check_with_the_core(owner: str, prefix: str, check: Callable[[object], object], config: object) -> None:
