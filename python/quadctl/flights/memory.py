@@ -62,7 +62,7 @@ def bytes_per_flight(scenario, record: str | int = "full") -> int:
 ROW_BYTES = 12_000
 """What a batch's row of metrics takes while the batch collects its rows (about 90 values in a
 dict, then the table's columns): the peak of ``tracemalloc`` over a metrics-only sweep of 8,000
-flights, rounded up."""
+flights, rounded up (``python3 benches/row_bytes.py``)."""
 
 
 def check_rows(n: int, what: str) -> None:
