@@ -17,6 +17,7 @@ import pytest
 import quadctl
 from quadctl import batch
 from quadctl.cli import main
+from quadctl.flights.workers import usable_cores
 from quadctl.gym import QuadEnv
 from quadctl.io import parse_scenario, save_arrays
 from quadctl.studies.sweep_folder import SweepFolder
@@ -44,7 +45,7 @@ def returns(predicate: Callable[[object], bool]) -> Callable[[Callable[[], objec
 def _more_workers_than_cores() -> object:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        r = batch.simulate([BASE] * 2, workers=batch.usable_cores() + 1, record="metrics")
+        r = batch.simulate([BASE] * 2, workers=usable_cores() + 1, record="metrics")
     return r, [str(w.message) for w in caught]
 
 

@@ -21,7 +21,6 @@ import hashlib
 import json
 import math
 import os
-import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -49,6 +48,7 @@ from ..flights.python_controllers import (
 )
 from ..flights.record import require_pandas
 from ..flights.result import SimResult, result_from_core
+from ..flights.workers import resolve_workers
 from ..model.config import flight_config, scenario_gains_config
 from ..model.labels import CHANNELS, STATE_LABELS
 from ..model.params import Gains
@@ -188,34 +188,9 @@ def _table(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
     return table
 
 
-MAX_WORKERS = 1024
-"""Most workers a batch may ask for; more is refused (it is no machine's count of cores)."""
-
-
-def usable_cores() -> int:
-    """The cores this process may run on (its CPU affinity where the system says, else all)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
 def _default_workers(workers: int | None) -> int:
-    """``workers`` threads (and processes, for Python controllers): all usable cores by default;
-    more than the cores is capped to them with a warning (a worker more than a core only waits,
-    and each costs a thread or a process); more than :data:`MAX_WORKERS` is refused."""
-    cores = usable_cores()
-    if workers is None:
-        return cores
-    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not 1 <= workers <= MAX_WORKERS:
-        raise ParameterError(f"workers must be an integer in [1, {MAX_WORKERS}] or None, got {workers!r}", "workers")
-    if workers > cores:
-        warnings.warn(
-            f"workers={workers} is more than the {cores} cores this process may use; flying on {cores}",
-            stacklevel=3,
-        )
-        return cores
-    return int(workers)
+    """The batch's threads by the shared rule (:func:`quadctl.flights.workers.resolve_workers`)."""
+    return resolve_workers(workers, stacklevel=4)
 
 
 def _fly_chunk(
