@@ -8,8 +8,11 @@ vehicles (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``) 
 steps per repeat with actions drawn in advance around the hover action (small random
 perturbations, so that most episodes keep flying and the automatic resets are those of a
 learning run); the figure is env-steps per second, N x steps / wall-clock time, median of the
-repeats with the minimum beside it. The target is 100,000 env-steps/s at N = 256. The last lines
-time the single environment (``gymnasium.make``, with gymnasium's wrappers) for comparison.
+repeats with the minimum beside it. The target is 100,000 env-steps/s at N = 256. Then the
+single environment (``gymnasium.make``, with gymnasium's wrappers) for comparison, and, on every
+core the process had, the vector environment on 1 and 2 workers (``workers=``) taken in turn
+(the order swapped every round), their ratio as the median of the rounds' ratios, and whether
+both gave the same observations and rewards.
 """
 
 from __future__ import annotations
@@ -44,12 +47,53 @@ ONBOARD_CONFIGS = (
 )
 
 
+WORKER_CONFIGS = (
+    ("quadctl/Track-v0", {"scenario": "crazyflie-helix", "action": "attitude"}),
+    ("quadctl/Track-v0", {"scenario": "crazyflie-mocap", "action": "attitude", "observe": "state"}),
+)
+
+
 def pin_to_one_core() -> str:
     if hasattr(os, "sched_setaffinity"):
         cpu = min(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {cpu})
         return f"pinned to CPU {cpu}"
     return "not pinned (no sched_setaffinity)"
+
+
+def timed_run(envs, actions: np.ndarray, seed: int) -> tuple[float, str]:
+    """Seconds for the policy steps of ``actions`` after ``reset(seed)``, and a digest of every
+    observation and reward."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    obs, _ = envs.reset(seed=seed)
+    digest.update(obs.tobytes())
+    start = time.perf_counter()
+    for a in actions:
+        obs, reward, _, _, _ = envs.step(a)
+        digest.update(obs.tobytes())
+        digest.update(reward.tobytes())
+    return time.perf_counter() - start, digest.hexdigest()
+
+
+def bench_workers(env_id: str, options: dict, n: int, steps: int, rounds: int) -> tuple[float, float, float, bool]:
+    """Median env-steps/s on 1 and on 2 workers, the median of the rounds' ratios, same results."""
+    make = gymnasium.make_vec
+    envs = {w: make(env_id, num_envs=n, vectorization_mode="vector_entry_point", workers=w, **options) for w in (1, 2)}
+    actions = actions_around_hover(envs[1], steps, 0)
+    for e in envs.values():  # warm-up
+        timed_run(e, actions[:10], 0)
+    times: dict[int, list[float]] = {1: [], 2: []}
+    digests: set[str] = set()
+    for r in range(rounds):
+        for w in (1, 2) if r % 2 == 0 else (2, 1):
+            t, d = timed_run(envs[w], actions, r)
+            times[w].append(t)
+            digests.add(f"{r}:{d}")
+    ratio = statistics.median(a / b for a, b in zip(times[1], times[2], strict=True))
+    rate = {w: n * steps / statistics.median(times[w]) for w in (1, 2)}
+    return rate[1], rate[2], ratio, len(digests) == rounds
 
 
 def actions_around_hover(envs, steps: int, seed: int) -> np.ndarray:
@@ -96,6 +140,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
     parser.add_argument("--num-envs", type=int, default=256)
     args = parser.parse_args()
+    cores = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
     pinned = pin_to_one_core()
     print(f"quadctl {quadctl.__version__}, gymnasium {gymnasium.__version__}, Python {platform.python_version()}")
     print(f"CPU: {platform.processor() or platform.machine()}, {os.cpu_count()} logical cores, {pinned}")
@@ -117,6 +162,18 @@ def main() -> None:
         print(f"  {env_id:<18} {opts:<72} {med:10,.0f} {low:10,.0f}  {ended}")
     med, low = bench_single(2000, repeats)
     print(f"\nSingle environment (gymnasium.make, quadctl/Hover-v0): median {med:,.0f} steps/s, min {low:,.0f}")
+    if cores is None or len(cores) < 2:
+        print("\nWorkers: skipped (fewer than two cores)")
+        return
+    os.sched_setaffinity(0, cores)
+    rounds = 3 if args.quick else 7
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"\nWorkers, N = {n}, {len(cores)} cores, load average {load:.2f}, {rounds} rounds (env-steps/s)")
+    print(f"  {'environment':<18} {'options':<72} {'1 worker':>10} {'2 workers':>10} {'ratio':>6}  same results")
+    for env_id, options in WORKER_CONFIGS:
+        one, two, ratio, same = bench_workers(env_id, options, n, steps, rounds)
+        opts = ", ".join(f"{k}={v}" for k, v in options.items())
+        print(f"  {env_id:<18} {opts:<72} {one:10,.0f} {two:10,.0f} {ratio:6.2f}  {'yes' if same else 'NO'}")
 
 
 if __name__ == "__main__":

@@ -209,6 +209,53 @@ def test_actions_are_clipped_and_bad_configurations_are_refused():
         envs.step(np.zeros((3, 4), dtype=np.float32))
 
 
+@pytest.mark.parametrize(
+    ("task", "options"),
+    [
+        ("hover", {"action": "wrench", "duration": 0.3}),  # short episodes: autoresets mid-run
+        ("track", {"action": "attitude"}),
+        ("track", {"scenario": "crazyflie-mocap", "action": "attitude", "observe": "sensors"}),
+    ],
+)
+def test_a_vector_environment_on_more_workers_gives_the_same_bits(task, options):
+    """Each vehicle's step is its own: 1, 2 or 3 threads (uneven runs of 37 vehicles) step the
+    same episodes, resets and terminations included."""
+    rng = np.random.default_rng(4)
+    actions = rng.uniform(-1.0, 1.0, size=(60, 37, 4)).astype(np.float32)
+    runs = []
+    for workers in (1, 2, 3):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # more workers than this machine's cores
+            envs = QuadVecEnv(37, task, workers=workers, **options)
+        assert envs.workers == min(workers, quadctl.flights.workers.usable_cores())
+        obs, _ = envs.reset(seed=11)
+        out = [obs]
+        for a in actions:
+            obs, reward, terminated, truncated, _ = envs.step(0.3 * a)
+            out += [obs, reward, terminated, truncated]
+        out.append(envs.states)
+        runs.append(out)
+    for other in runs[1:]:
+        for a, b in zip(runs[0], other, strict=True):
+            assert np.array_equal(a, b)
+    if "duration" in options:  # the episodes ended and restarted within the run
+        assert any(t.any() for t in runs[0][3:-1:4]) or any(t.any() for t in runs[0][4:-1:4])
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, "2", True, 2000])
+def test_bad_workers_for_a_vector_environment_are_refused_by_name(workers):
+    with pytest.raises(quadctl.ParameterError, match=r"workers must be an integer in \[1, 1024\]"):
+        QuadVecEnv(2, "hover", workers=workers)
+
+
+def test_a_vector_environment_asks_for_every_core_with_none_and_warns_past_them():
+    cores = quadctl.flights.workers.usable_cores()
+    assert QuadVecEnv(2, "hover", workers=None).workers == cores
+    with pytest.warns(UserWarning, match="more than the"):
+        envs = QuadVecEnv(2, "hover", workers=cores + 1)
+    assert envs.workers == cores
+
+
 def pd_policy(obs: np.ndarray, max_tilt: float, kp: float = 4.0, kd: float = 3.0) -> np.ndarray:
     """The example of docs/gym.md: a PD on the observation, on top of the attitude mode (yaw 0)."""
     acc = kp * obs[..., 0:3] + kd * obs[..., 6:9] + obs[..., 12:15]

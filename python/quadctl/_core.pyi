@@ -237,6 +237,7 @@ class Episodes:
         limits: _Config,
         reward: _Config,
         observe: str = "state",
+        workers: int = 1,
     ) -> None: ...
     def reset(
         self, indices: npt.NDArray[np.int64], states: npt.NDArray[np.float64], seeds: npt.NDArray[np.uint64]

@@ -21,6 +21,7 @@ from gymnasium.vector.utils import batch_space
 
 from .. import _core
 from ..errors import ParameterError
+from ..flights.workers import resolve_workers
 from ..model.config import flight_config, scenario_gains_config
 from ..model.gain_rule import GainRule
 from ..model.params import Gains, check_real
@@ -151,8 +152,9 @@ class EnvConfig:
     reward: Mapping[str, float]
     observe: str = "state"
 
-    def episodes(self, num_envs: int) -> Any:
-        """The Rust object holding ``num_envs`` vehicles of this configuration."""
+    def episodes(self, num_envs: int, workers: int = 1) -> Any:
+        """The Rust object holding ``num_envs`` vehicles of this configuration, stepped on
+        ``workers`` threads."""
         s = self.scenario
         limits = {
             "max_tilt": self.max_tilt,
@@ -169,6 +171,7 @@ class EnvConfig:
             limits,
             dict(self.reward),
             self.observe,
+            workers,
         )
 
     def draw_initial_states(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -463,8 +466,11 @@ class QuadVecEnv(VectorEnv):
     """``num_envs`` vehicles stepped together in one call into Rust (docs/gym.md), numpy arrays in
     and out, with next-step autoreset: the step after an episode ends starts a new one (its
     action is ignored; reward 0, not terminated, not truncated). ``reset(seed=...)`` replays
-    every vehicle's episodes bit for bit. ``render_mode="rgb_array"``: :meth:`render` draws the
-    first ``render_envs`` vehicles (default all), a frame each."""
+    every vehicle's episodes bit for bit. ``workers``: the threads a step runs on (default 1;
+    ``None`` for every usable core; capped to the cores with a warning, as a batch's); the
+    vehicles split into equal runs, and the results are the same bits with any number.
+    ``render_mode="rgb_array"``: :meth:`render` draws the first ``render_envs`` vehicles
+    (default all), a frame each."""
 
     metadata = {"render_modes": RENDER_MODES, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
@@ -474,9 +480,11 @@ class QuadVecEnv(VectorEnv):
         task: str = "hover",
         render_mode: str | None = None,
         render_envs: int | None = None,
+        workers: int | None = 1,
         **options: Any,
     ) -> None:
         _check_render_mode(render_mode)
+        threads = resolve_workers(workers)
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ParameterError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if render_envs is None:
@@ -485,7 +493,8 @@ class QuadVecEnv(VectorEnv):
             raise ParameterError(f"render_envs must be an integer >= 1, got {render_envs!r}", "render_envs")
         self.config = make_config(task, **options)
         self.num_envs = int(num_envs)
-        self._episodes = self.config.episodes(self.num_envs)
+        self.workers = threads
+        self._episodes = self.config.episodes(self.num_envs, threads)
         self.single_observation_space, self.single_action_space = _spaces(self._episodes)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

@@ -1,14 +1,16 @@
 //! `quadctl._core.Episodes`: N vehicles of a learning environment (`quadctl_core::episode`)
 //! stepped together, numpy arrays in and out, the GIL released while the plants step. The
 //! `quadctl.gym` environments (docs/gym.md) are thin Python classes over it: the single
-//! environment holds one vehicle, the vector environment N.
+//! environment holds one vehicle, the vector environment N, stepped on `workers` threads
+//! (each vehicle's step is its own, so the results do not depend on how many).
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use quadctl_core::closed_loop::check_envelope;
 use quadctl_core::episode::{
-    ActionMode, Episode, EpisodeConfig, ObservationMode, Onboard, RewardWeights, SENSOR_OBSERVATION,
+    ActionMode, Episode, EpisodeConfig, ObservationMode, Onboard, RewardWeights, StepOutcome,
+    SENSOR_OBSERVATION,
 };
 use quadctl_core::State;
 
@@ -18,6 +20,9 @@ use crate::errors::{core_error, guarded, internal_error, name_error, parameter_e
 /// Most vehicles one `Episodes` holds.
 const MAX_ENVS: usize = 1 << 20;
 
+/// Most threads one `Episodes` steps on (as a batch's workers).
+const MAX_WORKERS: usize = 1024;
+
 /// N episodes of one environment configuration.
 #[pyclass(name = "Episodes", module = "quadctl._core")]
 pub struct PyEpisodes {
@@ -26,6 +31,9 @@ pub struct PyEpisodes {
     /// Each vehicle's onboard sensors and estimator, for a flight with a sensor suite; else
     /// empty.
     onboard: Vec<Onboard>,
+    /// The threads a step runs on: the calling thread and `workers - 1` started for the step
+    /// (threads of a pool would spin between steps, on the cores the policy then runs on).
+    workers: usize,
 }
 
 /// The default weights with those of `d` set by name (`RewardWeights::set`, which refuses an
@@ -87,9 +95,10 @@ impl PyEpisodes {
     /// observe="state")`: `flight` and `gains` as for `simulate`; `action` is `"wrench"`,
     /// `"rotors"` or `"attitude"`; `limits` holds `max_tilt`, `max_position_error`,
     /// `max_attitude`; `reward` the weights to change from their defaults
-    /// (`default_reward_weights`) by name; `observe` is `"state"`, `"estimate"` or `"sensors"`.
+    /// (`default_reward_weights`) by name; `observe` is `"state"`, `"estimate"` or `"sensors"`;
+    /// `workers` the threads a step runs on (1 to 1024; the vehicles split in equal runs).
     #[new]
-    #[pyo3(signature = (flight, gains, num_envs, action, decimation, max_steps, limits, reward, observe="state"))]
+    #[pyo3(signature = (flight, gains, num_envs, action, decimation, max_steps, limits, reward, observe="state", workers=1))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         flight: &Bound<'_, PyDict>,
@@ -101,10 +110,16 @@ impl PyEpisodes {
         limits: &Bound<'_, PyDict>,
         reward: &Bound<'_, PyDict>,
         observe: &str,
+        workers: usize,
     ) -> PyResult<Self> {
         if !(1..=MAX_ENVS).contains(&num_envs) {
             return Err(parameter_error(format!(
                 "num_envs must be in [1, {MAX_ENVS}], got {num_envs}"
+            )));
+        }
+        if !(1..=MAX_WORKERS).contains(&workers) {
+            return Err(parameter_error(format!(
+                "workers must be in [1, {MAX_WORKERS}], got {workers}"
             )));
         }
         let mode = ActionMode::named(action).map_err(|e| name_error(e, action))?;
@@ -143,7 +158,12 @@ impl PyEpisodes {
             })?;
             onboard.resize(num_envs, o);
         }
-        Ok(Self { cfg, envs, onboard })
+        Ok(Self {
+            cfg,
+            envs,
+            onboard,
+            workers,
+        })
     }
 
     /// Start new episodes: vehicle `indices[i]` from `states[i]` (12) with seed `seeds[i]`.
@@ -222,38 +242,49 @@ impl PyEpisodes {
         };
         let len = self.cfg.observe.size();
         let mut obs = vec![0.0f32; n * len];
-        let mut reward = vec![0.0f64; n];
-        let mut terminated = vec![false; n];
-        let mut truncated = vec![false; n];
+        // A skipped vehicle's outcome: reward 0, not terminated, not truncated.
+        let mut outcomes = vec![
+            StepOutcome {
+                reward: 0.0,
+                terminated: false,
+                truncated: false,
+            };
+            n
+        ];
         let cfg = self.cfg;
-        let (envs, onboard) = (&mut self.envs, &mut self.onboard);
+        let (envs, onboard, workers) = (&mut self.envs, &mut self.onboard, self.workers);
         py.detach(|| {
             guarded("Episodes.step", || {
-                if onboard.is_empty() {
-                    for (i, env) in envs.iter_mut().enumerate() {
-                        if skip[i] {
-                            continue;
-                        }
-                        let out = env.step(&cfg, None, &actions[i]);
-                        reward[i] = out.reward;
-                        terminated[i] = out.terminated;
-                        truncated[i] = out.truncated;
+                let work = Work {
+                    cfg: &cfg,
+                    actions: &actions,
+                    skip: &skip,
+                };
+                // One run of consecutive vehicles a thread: the same steps in any order.
+                let chunk = n.div_ceil(workers.min(n));
+                let mut onboard_runs = onboard.chunks_mut(chunk);
+                let mut runs = envs
+                    .chunks_mut(chunk)
+                    .zip(outcomes.chunks_mut(chunk))
+                    .zip(obs.chunks_mut(chunk * len))
+                    .enumerate()
+                    .map(|(j, ((e, out), ob))| (j * chunk, e, onboard_runs.next(), out, ob));
+                let first = runs.next();
+                std::thread::scope(|scope| {
+                    for (at, e, o, out, ob) in runs {
+                        let work = &work;
+                        scope.spawn(move || work.run(at, e, o.unwrap_or(&mut []), out, ob));
                     }
-                } else {
-                    for (i, (env, o)) in envs.iter_mut().zip(onboard.iter_mut()).enumerate() {
-                        if skip[i] {
-                            continue;
-                        }
-                        let out = env.step(&cfg, Some(o), &actions[i]);
-                        reward[i] = out.reward;
-                        terminated[i] = out.terminated;
-                        truncated[i] = out.truncated;
+                    if let Some((at, e, o, out, ob)) = first {
+                        work.run(at, e, o.unwrap_or(&mut []), out, ob);
                     }
-                }
-                fill_observations(envs, onboard, &cfg, &mut obs);
+                });
             })
         })
         .map_err(internal_error)?;
+        let reward: Vec<f64> = outcomes.iter().map(|o| o.reward).collect();
+        let terminated: Vec<bool> = outcomes.iter().map(|o| o.terminated).collect();
+        let truncated: Vec<bool> = outcomes.iter().map(|o| o.truncated).collect();
         let obs = PyArray1::from_vec(py, obs).reshape([n, len])?;
         PyTuple::new(
             py,
@@ -356,6 +387,34 @@ impl PyEpisodes {
     #[getter]
     fn step_period(&self) -> f64 {
         self.cfg.step_period()
+    }
+}
+
+/// What one policy step gives every vehicle: its action and whether it sits the step out.
+struct Work<'a> {
+    cfg: &'a EpisodeConfig,
+    actions: &'a [[f64; 4]],
+    skip: &'a [bool],
+}
+
+impl Work<'_> {
+    /// Step the vehicles `envs` (the batch's from `first` on; `onboard` empty or one each),
+    /// writing their outcomes and then their observations.
+    fn run(
+        &self,
+        first: usize,
+        envs: &mut [Episode],
+        onboard: &mut [Onboard],
+        outcomes: &mut [StepOutcome],
+        obs: &mut [f32],
+    ) {
+        for (j, (env, out)) in envs.iter_mut().zip(outcomes.iter_mut()).enumerate() {
+            let i = first + j;
+            if !self.skip[i] {
+                *out = env.step(self.cfg, onboard.get_mut(j), &self.actions[i]);
+            }
+        }
+        fill_observations(envs, onboard, self.cfg, obs);
     }
 }
 
