@@ -251,6 +251,8 @@ def test_bad_workers_for_a_vector_environment_are_refused_by_name(workers):
 def test_a_vector_environment_asks_for_every_core_with_none_and_warns_past_them():
     cores = quadctl.flights.workers.usable_cores()
     assert QuadVecEnv(2, "hover", workers=None).workers == cores
+    envs = gymnasium.make_vec("quadctl/Hover-v0", num_envs=2, vectorization_mode="vector_entry_point", workers=1)
+    assert envs.unwrapped.workers == 1
     with pytest.warns(UserWarning, match="more than the"):
         envs = QuadVecEnv(2, "hover", workers=cores + 1)
     assert envs.workers == cores
