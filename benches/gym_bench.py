@@ -18,6 +18,7 @@ both gave the same observations and rewards.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import platform
 import statistics
@@ -64,8 +65,6 @@ def pin_to_one_core() -> str:
 def timed_run(envs, actions: np.ndarray, seed: int) -> tuple[float, str]:
     """Seconds for the policy steps of ``actions`` after ``reset(seed)``, and a digest of every
     observation and reward."""
-    import hashlib
-
     digest = hashlib.sha256()
     obs, _ = envs.reset(seed=seed)
     digest.update(obs.tobytes())

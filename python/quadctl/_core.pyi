@@ -23,6 +23,8 @@ MAX_SUBSTEPS: int
 MAX_SEGMENTS: int
 MAX_PIECES: int
 """Most segments of a waypoint trajectory."""
+MAX_WORKERS: int
+"""Most threads a batch or a vector environment may run on."""
 BYTES_PER_SAMPLE: int
 """Bytes one recorded sample takes (``TrajectoryRecorder::BYTES_PER_SAMPLE``)."""
 FLAGS: dict[str, int]

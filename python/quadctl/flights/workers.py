@@ -8,9 +8,10 @@ import warnings
 
 import numpy as np
 
+from .. import _core
 from ..errors import ParameterError
 
-MAX_WORKERS = 1024
+MAX_WORKERS: int = _core.MAX_WORKERS
 """Most workers a run may ask for; more is refused (it is no machine's count of cores)."""
 
 

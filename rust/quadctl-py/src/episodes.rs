@@ -16,12 +16,10 @@ use quadctl_core::State;
 
 use crate::convert;
 use crate::errors::{core_error, guarded, internal_error, name_error, parameter_error};
+use crate::rules;
 
 /// Most vehicles one `Episodes` holds.
 const MAX_ENVS: usize = 1 << 20;
-
-/// Most threads one `Episodes` steps on (as a batch's workers).
-const MAX_WORKERS: usize = 1024;
 
 /// N episodes of one environment configuration.
 #[pyclass(name = "Episodes", module = "quadctl._core")]
@@ -117,11 +115,7 @@ impl PyEpisodes {
                 "num_envs must be in [1, {MAX_ENVS}], got {num_envs}"
             )));
         }
-        if !(1..=MAX_WORKERS).contains(&workers) {
-            return Err(parameter_error(format!(
-                "workers must be in [1, {MAX_WORKERS}], got {workers}"
-            )));
-        }
+        rules::check_workers(workers)?;
         let mode = ActionMode::named(action).map_err(|e| name_error(e, action))?;
         let observe = ObservationMode::named(observe).map_err(|e| name_error(e, observe))?;
         convert::refuse_controller_options(

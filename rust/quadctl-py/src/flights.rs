@@ -22,6 +22,7 @@ use rayon::prelude::*;
 use crate::convert;
 use crate::errors::{guarded, internal_error, parameter_error};
 use crate::interrupt::{run_interruptible, StopOnAbort};
+use crate::rules;
 
 const STATE_NAMES: [&str; 13] = [
     "x", "y", "z", "phi", "theta", "psi", "xd", "yd", "zd", "phid", "thetad", "psid", "control",
@@ -901,9 +902,7 @@ pub fn simulate_batch<'py>(
     workers: usize,
     metrics: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyList>> {
-    if workers == 0 {
-        return Err(parameter_error("workers must be >= 1"));
-    }
+    rules::check_workers(workers)?;
     let every = every(record_every)?;
     let cfg = metrics_config(metrics)?;
     let mut parsed = Vec::with_capacity(jobs.len());

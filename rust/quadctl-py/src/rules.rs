@@ -16,7 +16,7 @@ use quadctl_core::trajectory::{MAX_PIECES, MAX_SEGMENTS};
 use quadctl_core::vehicle;
 
 use crate::convert;
-use crate::errors::{core_error, name_error};
+use crate::errors::{core_error, field_error, name_error};
 
 /// Check a flight configuration dict (what `quadctl._bridge.flight_config` builds) as the core
 /// checks every flight (`Flight::validate`): `None`, or a `ParameterError` whose `field` names
@@ -144,6 +144,22 @@ pub fn default_reward_weights(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(d)
 }
 
+/// Most threads a batch or a vector environment may run on (it is no machine's count of
+/// cores); `quadctl.flights.workers` reads it.
+pub const MAX_WORKERS: usize = 1024;
+
+/// `workers` threads, if in `[1, MAX_WORKERS]`; else a `ParameterError` naming `workers`.
+pub fn check_workers(workers: usize) -> PyResult<()> {
+    if (1..=MAX_WORKERS).contains(&workers) {
+        Ok(())
+    } else {
+        Err(field_error(
+            "workers",
+            format!("workers must be in [1, {MAX_WORKERS}], got {workers}"),
+        ))
+    }
+}
+
 /// Add the constants to module `m`.
 pub fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -152,6 +168,7 @@ pub fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_SUBSTEPS", MAX_SUBSTEPS)?;
     m.add("MAX_SEGMENTS", MAX_SEGMENTS)?;
     m.add("MAX_PIECES", MAX_PIECES)?;
+    m.add("MAX_WORKERS", MAX_WORKERS)?;
     m.add("BYTES_PER_SAMPLE", TrajectoryRecorder::BYTES_PER_SAMPLE)?;
     let flags = PyDict::new(py);
     for (name, bit) in FLAGS {
