@@ -4,6 +4,8 @@
 //! environment holds one vehicle, the vector environment N, stepped on `workers` threads
 //! (each vehicle's step is its own, so the results do not depend on how many).
 
+use std::sync::Mutex;
+
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -17,6 +19,16 @@ use quadctl_core::State;
 use crate::convert;
 use crate::errors::{core_error, guarded, internal_error, name_error, parameter_error};
 use crate::rules;
+
+/// A run of consecutive vehicles for one thread: the index of its first vehicle, the vehicles,
+/// their onboard loops (none without an estimator), outcomes and observations.
+type Run<'a> = (
+    usize,
+    &'a mut [Episode],
+    &'a mut [Onboard],
+    &'a mut [StepOutcome],
+    &'a mut [f32],
+);
 
 /// Most vehicles one `Episodes` holds.
 const MAX_ENVS: usize = 1 << 20;
@@ -262,16 +274,32 @@ impl PyEpisodes {
                     .zip(outcomes.chunks_mut(chunk))
                     .zip(obs.chunks_mut(chunk * len))
                     .enumerate()
-                    .map(|(j, ((e, out), ob))| (j * chunk, e, onboard_runs.next(), out, ob));
+                    .map(|(j, ((e, out), ob))| {
+                        let o = onboard_runs.next().unwrap_or(&mut []);
+                        (j * chunk, e, o, out, ob)
+                    });
                 let first = runs.next();
+                // Each further run waits in a slot for whichever thread takes it first: its
+                // own, or the calling thread once it has flown the first run, so a thread the
+                // system refuses to start (or starts late) only costs time.
+                let slots: Vec<Mutex<Option<Run>>> =
+                    runs.map(|run| Mutex::new(Some(run))).collect();
+                let take = |slot: &Mutex<Option<Run>>| {
+                    let run = slot.lock().map_or(None, |mut run| run.take());
+                    if let Some((at, e, o, out, ob)) = run {
+                        work.run(at, e, o, out, ob);
+                    }
+                };
                 std::thread::scope(|scope| {
-                    for (at, e, o, out, ob) in runs {
-                        let work = &work;
-                        scope.spawn(move || work.run(at, e, o.unwrap_or(&mut []), out, ob));
+                    for slot in &slots {
+                        let take = &take;
+                        // A refused thread leaves its run in the slot.
+                        let _ = std::thread::Builder::new().spawn_scoped(scope, move || take(slot));
                     }
                     if let Some((at, e, o, out, ob)) = first {
-                        work.run(at, e, o.unwrap_or(&mut []), out, ob);
+                        work.run(at, e, o, out, ob);
                     }
+                    slots.iter().for_each(take);
                 });
             })
         })
