@@ -7,6 +7,7 @@ import pytest
 
 import quadctl
 from quadctl import ParameterError
+from quadctl.model.scenario_files import parse_scenario, scenario_to_toml
 
 S = quadctl.scenario("paper-4.1")
 
@@ -100,6 +101,51 @@ def test_parameter_error_is_a_value_error():
     assert issubclass(ParameterError, ValueError)
     with pytest.raises(ValueError):
         quadctl.QuadParams(m=0)
+
+
+def _with_lines(text: str, lines: str) -> str:
+    """``text`` with its top-level keys in ``lines`` replaced, its tables in ``lines`` added."""
+    top, _, tables = lines.partition("\n[")
+    for line in top.splitlines():
+        key = line.split("=")[0].strip()
+        text = "\n".join(line if x.split("=")[0].strip() == key else x for x in text.splitlines())
+    return text + ("\n[" + tables if tables else "")
+
+
+@pytest.mark.parametrize(
+    ("make", "core_field", "field", "toml", "key"),
+    [
+        # A reason that is a sentence of its own follows its field after a colon ...
+        (
+            lambda: quadctl.ControllerOptions(output="thrust-torques", attitude_loop="se3"),
+            "attitude_loop",
+            "ControllerOptions.attitude_loop",
+            '\n[controller]\noutput = "thrust-torques"\nattitude_loop = "se3"\n',
+            'controller.attitude_loop = "se3"',
+        ),
+        # ... one that goes on the field's sentence after a space, in every layer alike.
+        (
+            lambda: S.replace(rate_hz=-1.0),
+            "rate_hz",
+            "Scenario.rate_hz",
+            "rate_hz = -1.0\n",
+            "rate_hz = -1",
+        ),
+    ],
+)
+def test_every_layer_words_a_reason_as_the_core_does(make, core_field, field, toml, key):
+    """Python and the scenario files rename the core's field and keep the rest of its message
+    word for word, its separator included."""
+    with pytest.raises(ParameterError) as py:
+        make()
+    assert py.value.field == field
+    rest = str(py.value).removeprefix(field)
+    assert rest.startswith((": ", " must ")), str(py.value)
+    with pytest.raises(quadctl.ScenarioError) as file:
+        parse_scenario(_with_lines(scenario_to_toml(S), toml), "s.toml")
+    assert str(file.value) == f"s.toml: {key}{rest}"
+    assert py.value.renamed(core_field).field == core_field
+    assert str(py.value.renamed(core_field)) == core_field + rest
 
 
 def test_the_core_validates_on_its_own():

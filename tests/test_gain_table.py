@@ -191,7 +191,7 @@ def test_the_core_reads_a_gains_dict_by_the_table():
             _core.validate_gains(partial)
     with pytest.raises(ParameterError, match=r"gains\.kv has the wrong type \(str\)"):
         _core.validate_gains({**good, "kv": "x"})
-    with pytest.raises(ParameterError, match=r"gains\.centers: must have 7, 15, 31 or 63 values"):
+    with pytest.raises(ParameterError, match=r"gains\.centers must have 7, 15, 31 or 63 values"):
         _core.validate_gains({**good, "centers": [1.0, 2.0]})
     with pytest.raises(ParameterError, match=r"gains\.centers must be a sequence of numbers"):
         _core.validate_gains({**good, "centers": "abcdefg"})

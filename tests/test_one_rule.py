@@ -665,20 +665,20 @@ def test_python_and_the_core_give_the_same_rule(case: Case):
     assert py.field == case.field, str(py)
     # The same allowed range (and the value) in the same words: Python only renamed the field
     # (and may add a hint at a misspelt name).
-    hint = py.reason.removeprefix(core.reason)
-    assert py.reason.startswith(core.reason) and re.fullmatch(r"(; did you mean '[\w-]+'\?)?", hint), (
+    hint = py.after_field.removeprefix(core.after_field)
+    assert py.after_field.startswith(core.after_field) and re.fullmatch(r"(; did you mean '[\w-]+'\?)?", hint), (
         str(py),
         str(core),
     )
-    assert str(py) == f"{case.field} {py.reason}"
+    assert str(py).startswith(case.field)
 
 
 @pytest.mark.parametrize("case", [c for c in CASES if c.toml], ids=[c.id for c in CASES if c.toml])
 def test_a_scenario_file_gives_the_same_rule_at_its_key(case: Case):
     message = str(_error(lambda: parse_scenario(case.toml, "one-rule.toml"), ScenarioError))
     core = _error(case.core)
-    assert message.startswith(f"one-rule.toml: {case.toml_key} "), message
-    assert core.reason in message, (message, core.reason)
+    assert message.startswith(f"one-rule.toml: {case.toml_key}"), message
+    assert core.after_field in message, (message, core.after_field)
 
 
 def test_the_table_covers_every_way_in():

@@ -121,4 +121,4 @@ def test_dataclass_ranges_are_the_cores_with_the_dataclass_name(make, config, ch
         with pytest.raises(ParameterError) as core:
             getattr(_core, f"validate_{check}")(config)
         assert core.value.field == f"{check}.{field}"
-        assert str(info.value) == f"{owner}.{field} {core.value.reason}"
+        assert str(info.value) == f"{owner}.{field}{core.value.after_field}"

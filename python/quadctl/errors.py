@@ -34,6 +34,22 @@ class ParameterError(QuadctlError, ValueError):
             return message[len(self.field) :].lstrip(" :")
         return message
 
+    @property
+    def after_field(self) -> str:
+        """The message after the field it starts with, its separator kept: ``" must be > 0,
+        got -1.0"`` after a range, ``": the estimator keeps ..."`` before a reason that is a
+        sentence of its own (the core's two forms)."""
+        message = str(self)
+        if self.field and message.startswith(self.field):
+            return message[len(self.field) :]
+        return ": " + message
+
+    def renamed(self, field: str) -> ParameterError:
+        """The same error about ``field`` (``Scenario.duration`` for the core's ``duration``):
+        the message with its field replaced and the rest word for word, so that every layer
+        reports a reason as the core words it."""
+        return ParameterError(field + self.after_field, field)
+
 
 class ScenarioError(ParameterError):
     """A scenario file or definition that cannot be flown (names the file and the key)."""

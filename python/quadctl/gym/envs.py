@@ -198,8 +198,7 @@ def _from_the_core(check: Any) -> Any:
         return check()
     except ParameterError as exc:
         if exc.field is not None and exc.field.startswith("reward."):
-            field = f"reward[{exc.field[len('reward.') :]!r}]"
-            raise ParameterError(f"{field} {exc.reason}", field) from None
+            raise exc.renamed(f"reward[{exc.field[len('reward.') :]!r}]") from None
         raise
 
 

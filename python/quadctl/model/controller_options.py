@@ -55,9 +55,7 @@ class ControllerOptions:
         except ParameterError as exc:
             if exc.field is None:
                 raise
-            name = exc.field.rsplit(".", 1)[-1]
-            sep = " " if exc.reason.startswith("must") else ": "
-            raise ParameterError(f"ControllerOptions.{name}{sep}{exc.reason}", f"ControllerOptions.{name}") from None
+            raise exc.renamed("ControllerOptions." + exc.field.rsplit(".", 1)[-1]) from None
 
     def flies_default(self, rate_hz: float) -> bool:
         """Whether these options fly the paper's loop at the control rate ``rate_hz``:

@@ -59,8 +59,7 @@ def check_with_the_core(owner: str, prefix: str, check: Callable[[object], objec
     except ParameterError as exc:
         if exc.field is None or not exc.field.startswith(prefix + "."):
             raise
-        field = f"{owner}.{exc.field[len(prefix) + 1 :]}"
-        raise ParameterError(f"{field} {exc.reason}", field) from None
+        raise exc.renamed(f"{owner}.{exc.field[len(prefix) + 1 :]}") from None
 
 
 @dataclass(frozen=True)

@@ -361,7 +361,7 @@ class Scenario:
         except ParameterError as exc:
             if exc.field is None:
                 raise
-            raise ParameterError(f"Scenario.{exc.field} {exc.reason}", f"Scenario.{exc.field}") from None
+            raise exc.renamed(f"Scenario.{exc.field}") from None
 
     @property
     def steps(self) -> int:

@@ -179,6 +179,11 @@ class _Table:
     def fail(self, key: str, message: str) -> NoReturn:
         raise ScenarioError(f"{self.source}: {key} {message}")
 
+    def fail_at(self, key: str, exc: ParameterError) -> NoReturn:
+        """Report ``exc`` (about one field) at ``key``, in the words and with the separator
+        the error gave its field."""
+        raise ScenarioError(f"{self.source}: {key}{exc.after_field}")
+
     def value_error(self, name: str, value: object, message: str) -> NoReturn:
         self.fail(f"{self.key(name)} = {_fmt(value)}", message)
 
@@ -260,7 +265,7 @@ class _Table:
         except ParameterError as exc:
             if keys is not None and exc.field in keys:
                 key, raw = keys[exc.field]
-                self.fail(key if raw is _MISSING else f"{key} = {_fmt(raw)}", exc.reason)
+                self.fail_at(key if raw is _MISSING else f"{key} = {_fmt(raw)}", exc)
             if not name and not self.path:
                 raise ScenarioError(f"{self.source}: {exc}") from None
             self.fail(f"{self.key(name)} = {_fmt(value)}" if name else self.path, f"is invalid: {exc}")
@@ -503,7 +508,7 @@ def _build_piecewise(table: _Table, owner: str, make: Callable[[], Any]) -> Any:
     except ParameterError as exc:
         field = exc.field or ""
         if field.startswith(owner + ".") or field == "file":
-            table.fail("trajectory." + field.removeprefix(owner + "."), exc.reason)
+            table.fail_at("trajectory." + field.removeprefix(owner + "."), exc)
         table.fail("trajectory", f"is invalid: {exc}")
 
 

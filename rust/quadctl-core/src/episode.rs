@@ -393,19 +393,18 @@ impl EpisodeConfig {
         match self.observe {
             ObservationMode::State => {}
             ObservationMode::Estimate if suite.is_none_or(|s| s.estimator.is_none()) => {
-                return Err(CoreError::Invalid {
+                return Err(CoreError::Refused {
                     field: "observe",
-                    reason:
-                        "\"estimate\" needs an onboard estimator: a scenario whose sensor suite \
+                    why: "\"estimate\" needs an onboard estimator: a scenario whose sensor suite \
                              carries one (Scenario.sensor_suite.estimator, [sensors.estimator])",
                 })
             }
             ObservationMode::Sensors
                 if !suite.is_some_and(|s| s.imu.is_some() && s.position.is_some()) =>
             {
-                return Err(CoreError::Invalid {
+                return Err(CoreError::Refused {
                     field: "observe",
-                    reason: "\"sensors\" needs an IMU and a position sensor: a scenario whose \
+                    why: "\"sensors\" needs an IMU and a position sensor: a scenario whose \
                              sensor suite carries both (Scenario.sensor_suite.imu and .position, \
                              [sensors.imu] and [sensors.position_sensor])",
                 })

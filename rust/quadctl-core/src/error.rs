@@ -13,10 +13,17 @@ pub enum CoreError {
         allowed: &'static str,
     },
     /// A structural problem that [`WrongCount`](Self::WrongCount) and
-    /// [`UnknownName`](Self::UnknownName) do not say.
+    /// [`UnknownName`](Self::UnknownName) do not say, whose `reason` goes on the field's
+    /// sentence: `"must be at least 1"`, `"needs an IMU: ..."` (shown `field reason`).
     Invalid {
         field: &'static str,
         reason: &'static str,
+    },
+    /// A field refused by a rule that is a sentence of its own, `why`: `"a GPS-class receiver
+    /// measures no attitude: ..."` (shown `field: why`).
+    Refused {
+        field: &'static str,
+        why: &'static str,
     },
     /// A number above a limit that another field sets: `field` must be at most `limit`, the
     /// value of `what` in `unit` (a disturbance's onset and the flight's duration).
@@ -68,6 +75,7 @@ impl CoreError {
         match self {
             CoreError::OutOfRange { field, .. }
             | CoreError::Invalid { field, .. }
+            | CoreError::Refused { field, .. }
             | CoreError::AboveLimit { field, .. }
             | CoreError::WrongCount { field, .. }
             | CoreError::UnknownName { field, .. }
@@ -85,7 +93,8 @@ impl fmt::Display for CoreError {
                 value,
                 allowed,
             } => write!(f, "{field} must be {allowed}, got {value}"),
-            CoreError::Invalid { field, reason } => write!(f, "{field}: {reason}"),
+            CoreError::Invalid { field, reason } => write!(f, "{field} {reason}"),
+            CoreError::Refused { field, why } => write!(f, "{field}: {why}"),
             CoreError::AboveLimit {
                 field,
                 value,

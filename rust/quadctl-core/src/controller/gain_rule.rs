@@ -153,9 +153,9 @@ pub fn vehicle_gains(
     };
     // A vehicle within every range can still be too extreme for the rule (a gain overflows):
     // the vehicle is at fault, not a gain its user never wrote.
-    gains.validate().map_err(|_| CoreError::Invalid {
+    gains.validate().map_err(|_| CoreError::Refused {
         field: "params",
-        reason: "the gain rule derives no valid gains for this vehicle (a derived gain is not finite or \
+        why: "the gain rule derives no valid gains for this vehicle (a derived gain is not finite or \
                  out of its range): check its mass, inertia, arm, rotor coefficients and speed limits",
     })
 }

@@ -213,9 +213,9 @@ impl ControllerKind {
             .iter()
             .copied()
             .find(|k| k.name() == name)
-            .ok_or(CoreError::Invalid {
+            .ok_or(CoreError::Refused {
                 field: "controller",
-                reason: "unknown controller; expected one of rbfnn-intsmc, pd-intsmc, bs-nlhinf, intbs-nlhinf, se3",
+                why: "unknown controller; expected one of rbfnn-intsmc, pd-intsmc, bs-nlhinf, intbs-nlhinf, se3",
             })
     }
 }

@@ -316,7 +316,7 @@ mod tests {
                 assert_eq!(e.field(), "gains.centers");
                 assert_eq!(
                     e.to_string(),
-                    "gains.centers: must have 7, 15, 31 or 63 values (the network's sizes J)"
+                    "gains.centers must have 7, 15, 31 or 63 values (the network's sizes J)"
                 );
             }
             assert_eq!(

@@ -83,9 +83,9 @@ impl ControllerKind {
         if self.offers(output) {
             Ok(())
         } else {
-            Err(CoreError::Invalid {
+            Err(CoreError::Refused {
                 field: "output",
-                reason: "thrust-rates is not offered by bs-nlhinf and intbs-nlhinf: their \
+                why: "thrust-rates is not offered by bs-nlhinf and intbs-nlhinf: their \
                          nonlinear H-infinity attitude law is a single loop with no rate reference \
                          (they offer thrust-torques and thrust-attitude)",
             })
@@ -166,9 +166,9 @@ impl AttitudeLoopKind {
 /// `thrust-torques` output is refused, naming the field `attitude_loop`.
 pub fn check_loop_input(input: OutputMode) -> Result<(), CoreError> {
     if input == OutputMode::ThrustTorques {
-        return Err(CoreError::Invalid {
+        return Err(CoreError::Refused {
             field: "attitude_loop",
-            reason: "an onboard attitude loop takes output thrust-attitude or thrust-rates, \
+            why: "an onboard attitude loop takes output thrust-attitude or thrust-rates, \
                      not thrust-torques",
         });
     }
@@ -208,9 +208,9 @@ impl ControllerOptions {
         match self.attitude_loop {
             Some(_) => check_loop_input(self.output)?,
             None if self.output != OutputMode::ThrustTorques => {
-                return Err(CoreError::Invalid {
+                return Err(CoreError::Refused {
                     field: "attitude_loop",
-                    reason: "a flight's plant takes thrust and torques: an output other than \
+                    why: "a flight's plant takes thrust and torques: an output other than \
                              thrust-torques is flown through an onboard attitude loop (se3)",
                 });
             }

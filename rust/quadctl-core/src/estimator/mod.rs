@@ -447,9 +447,9 @@ impl<const N: usize> Estimator<N> {
     pub fn new(config: &EstimatorConfig, initial: &State) -> Result<Self, CoreError> {
         let config = config.validate()?;
         if N < 1 {
-            return Err(CoreError::Invalid {
+            return Err(CoreError::Refused {
                 field: "history",
-                reason: "the estimator keeps at least one IMU sample",
+                why: "the estimator keeps at least one IMU sample",
             });
         }
         let alpha = config.gate_tail();
@@ -536,9 +536,9 @@ impl<const N: usize> Estimator<N> {
         let p = symmetrized(&(step.propagate(&self.p) + self.process_noise()));
         if !(x.p.iter().chain(x.v.iter()).all(|c| c.is_finite()) && p.iter().all(|c| c.is_finite()))
         {
-            return Err(CoreError::Invalid {
+            return Err(CoreError::Refused {
                 field: "imu",
-                reason: "the sample drives the estimate out of the finite numbers",
+                why: "the sample drives the estimate out of the finite numbers",
             });
         }
         self.x = x;
@@ -716,9 +716,9 @@ impl<const N: usize> Estimator<N> {
         let noise = Square::from_diagonal(r_diag);
         let ph = self.p * rows.transpose();
         let s = symmetrized_square(&(rows * ph + noise));
-        let not_definite = CoreError::Invalid {
+        let not_definite = CoreError::Refused {
             field: "covariance",
-            reason: "the innovation covariance is not positive definite",
+            why: "the innovation covariance is not positive definite",
         };
         let chol = s.cholesky().ok_or(not_definite.clone())?;
         let nis = nu.dot(&chol.solve(nu));

@@ -169,7 +169,7 @@ mod tests {
         assert_eq!(bad.validate().unwrap_err().field(), "drag");
         assert_eq!(
             calm_with_wind.validate().unwrap_err().to_string(),
-            "wind: acts through drag: set a drag coefficient > 0 on some axis"
+            "wind acts through drag: set a drag coefficient > 0 on some axis"
         );
     }
 

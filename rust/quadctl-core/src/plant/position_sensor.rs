@@ -238,18 +238,18 @@ impl PositionSensor {
                     ),
                 ] {
                     if v != 0.0 {
-                        return Err(CoreError::Invalid {
+                        return Err(CoreError::Refused {
                             field,
-                            reason: "motion capture measures no velocity: 0 unless kind = \"gps\"",
+                            why: "motion capture measures no velocity: 0 unless kind = \"gps\"",
                         });
                     }
                 }
             }
             PositionKind::Gps => {
                 if self.attitude_sd.is_some() {
-                    return Err(CoreError::Invalid {
+                    return Err(CoreError::Refused {
                         field: "sensors.position_sensor.attitude_sd",
-                        reason: "a GPS-class receiver measures no attitude: only kind = \"mocap\" has one",
+                        why: "a GPS-class receiver measures no attitude: only kind = \"mocap\" has one",
                     });
                 }
             }
