@@ -48,6 +48,22 @@ def test_the_proposed_controller_with_the_rule_beats_se3_on_every_vehicle(vehicl
     assert np.all((ours.rotor_speeds >= a.omega_min) & (ours.rotor_speeds <= a.omega_max))
 
 
+@pytest.mark.parametrize(("tau", "bound"), [(0.1, 0.004), (0.15, 0.012), (0.3, 0.08)])
+def test_se3_flies_motors_too_slow_for_rotorpys_gains(tau, bound):
+    """Above kw / kR = 86 ms of motor lag (with the control period) RotorPy's attitude gains
+    lose the loop (Routh on tau s^3 + s^2 + kw s + kR); the rule slows SE3 for such motors
+    (``gain_rule::se3_gains``) and it flies, behind the proposed controller as on the
+    presets."""
+    slow = quadctl.Vehicle("test-slow", UNSEEN.params, dataclasses.replace(UNSEEN.actuators, motor_tau=tau))
+    s = quadctl.scenario(HELIX).replace(vehicle=slow)
+    assert quadctl.simulate(s.replace(gains=quadctl.Gains()), "se3", record="metrics").status == "diverged"
+    se3, ours = fly(s, "se3", record="metrics"), fly(s, "rbfnn-intsmc", record="metrics")
+    assert se3.completed and ours.completed
+    assert rms_after_5s(ours) < rms_after_5s(se3) < bound
+    g = slow.gains("se3", s.rate_hz)
+    assert g.se3_kw / ((tau + 1 / s.rate_hz) * g.se3_kr) == pytest.approx(1 / 0.85, rel=1e-12)
+
+
 @pytest.mark.parametrize("scenario", ["crazyflie-helix", "crazyflie-payload", "hummingbird-helix", "hummingbird-wind"])
 @pytest.mark.parametrize("controller", ["rbfnn-intsmc", "pd-intsmc", "bs-nlhinf", "intbs-nlhinf"])
 def test_every_controller_with_the_rule_completes_every_rotor_scenario(scenario, controller):

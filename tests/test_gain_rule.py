@@ -17,6 +17,7 @@ from quadctl.model.config import flight_config, gains_config
 
 HELIX = quadctl.scenario("crazyflie-helix")
 PAPER = quadctl.scenario("paper-4.1")
+SE3_GAINS = ("se3_kp_xy", "se3_kp_z", "se3_kd_xy", "se3_kd_z", "se3_kr", "se3_kw")
 
 
 def test_a_scenario_naming_no_gains_flies_the_rule_for_each_controller():
@@ -25,8 +26,13 @@ def test_a_scenario_naming_no_gains_flies_the_rule_for_each_controller():
     for c in quadctl.CONTROLLERS:
         assert bare.gains_for(c) == Gains()  # the paper's vehicle: the paper's gains
         assert HELIX.gains_for(c) == HELIX.vehicle.gains(c, HELIX.rate_hz)
-    # The rule's gains differ between the controllers (SE3 keeps its own) ...
-    assert HELIX.gains_for("rbfnn-intsmc") != HELIX.gains_for("se3") == Gains()
+    # The rule's gains differ between the controllers (SE3 keeps its own, RotorPy's, here 1.5 %
+    # slower for the Crazyflie's 72 ms motors and the 2 ms period) ...
+    se3 = HELIX.gains_for("se3")
+    assert HELIX.gains_for("rbfnn-intsmc") != se3 != Gains()
+    assert dataclasses.replace(se3, **{f: getattr(Gains(), f) for f in SE3_GAINS}) == Gains()
+    assert se3.se3_kw / Gains().se3_kw == pytest.approx(0.985, abs=1e-3)
+    assert HELIX.gains_for("rbfnn-intsmc").se3_kr == se3.se3_kr  # for an onboard attitude loop
     # ... and follow the scenario's vehicle and rate, as they are when it flies.
     slow = HELIX.replace(rate_hz=250.0)
     assert slow.gains_for("pd-intsmc") == HELIX.vehicle.gains("pd-intsmc", 250.0) != HELIX.gains_for("pd-intsmc")
@@ -127,7 +133,8 @@ def test_sweeps_vary_the_rules_gains_and_hash_what_flies(tmp_path):
     # The hash is of what the controller flies: the rule's gains, the same when named by hand.
     assert batch.scenario_hash(s) == batch.scenario_hash(s.replace(gains=s.gains_for("rbfnn-intsmc")))
     assert batch.scenario_hash(s) != batch.scenario_hash(s.replace(gains="paper"))
-    assert batch.scenario_hash(s, "se3") == batch.scenario_hash(s.replace(gains="paper")) != batch.scenario_hash(s)
+    se3 = s.replace(gains=s.gains_for("se3"))
+    assert batch.scenario_hash(s, "se3") == batch.scenario_hash(se3) != batch.scenario_hash(s)
     # Named gains hash as they always did, so that sweeps begun before resume.
     doc = {"flight": flight_config(PAPER), "gains": gains_config(PAPER.gains)}
     assert batch.scenario_hash(PAPER) == hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()

@@ -73,6 +73,37 @@ fn basis_norm2_at_rest(g: &Gains) -> f64 {
         .sum()
 }
 
+/// The share of the stability limit of SE3's attitude loop on lagging motors that the rule
+/// flies it at (see [`se3_gains`]).
+pub const SE3_MOTOR_SHARE: f64 = 0.85;
+
+/// SE3's gains on rotors `act` at `rate_hz`: RotorPy's (per unit inertia), slowed where the
+/// motors are too slow for them. With the motor lag `1 / (tau s + 1)` on the moment, the
+/// attitude loop `theta'' = -kR theta - kw theta'` has the characteristic polynomial
+/// `tau s^3 + s^2 + kw s + kR`, stable only while `kw > tau kR` (Routh); a control period `h`
+/// counts as more lag, `tau + h`. RotorPy's `kR = 544`, `kw = 46.64` keep that for
+/// `tau + h < kw / kR = 86 ms`. Where `tau + h` is above [`SE3_MOTOR_SHARE`] of that, the
+/// whole law is flown `a` times slower, `a = SE3_MOTOR_SHARE kw / (kR (tau + h))`: `kR a^2`,
+/// `kw a`, `kp a^2`, `kd a`, the same damping ratios and the same ratio of the position loop
+/// to the attitude loop.
+pub fn se3_gains(rotorpy: Gains, act: &Actuators, rate_hz: f64) -> Gains {
+    let limit = rotorpy.se3_kw / rotorpy.se3_kr;
+    let lag = act.motor_tau + 1.0 / rate_hz;
+    if lag <= SE3_MOTOR_SHARE * limit {
+        return rotorpy;
+    }
+    let a = SE3_MOTOR_SHARE * limit / lag;
+    Gains {
+        se3_kr: a * a * rotorpy.se3_kr,
+        se3_kw: a * rotorpy.se3_kw,
+        se3_kp_xy: a * a * rotorpy.se3_kp_xy,
+        se3_kp_z: a * a * rotorpy.se3_kp_z,
+        se3_kd_xy: a * rotorpy.se3_kd_xy,
+        se3_kd_z: a * rotorpy.se3_kd_z,
+        ..rotorpy
+    }
+}
+
 /// Gains for controller `kind` on vehicle `p` with rotors `actuators` at `rate_hz`.
 ///
 /// Without actuators (the paper's ideal plant) these are the paper's gains. With them:
@@ -86,7 +117,8 @@ fn basis_norm2_at_rest(g: &Gains) -> f64 {
 /// vector limited to `min(35 deg, acos(1.1 m g / T_max))`. Baselines: backstepping
 /// `K1 = K2 = Lambda`, `lambda = Lambda^2 / 2`; H-infinity `w2 = w_a`, `w3 = w_a^2 / 8` and
 /// `wu^-2 = w_a I_min` (its torques inertia-normalised). SE3 keeps its own inertia-normalised
-/// gains (RotorPy's).
+/// gains (RotorPy's), slowed on slow motors ([`se3_gains`]); every controller's gains carry
+/// them, for the onboard attitude loop.
 ///
 /// A vehicle whose rotors cannot hold its weight with room to steer (`4 b omega_max^2 <= 1.05
 /// m g`) is refused: no gains fly it.
@@ -116,6 +148,8 @@ pub fn vehicle_gains(
             allowed: "high enough for the rotors to lift the vehicle: 4 b omega_max^2 > 1.05 m g",
         });
     }
+    // SE3's gains serve every controller's onboard attitude loop too (`attitude_loop = "se3"`).
+    let paper = se3_gains(paper, act, rate_hz);
     if kind == ControllerKind::Se3 {
         return Ok(paper);
     }
@@ -244,6 +278,67 @@ mod tests {
                 "{}",
                 v.name
             );
+        }
+    }
+
+    #[test]
+    fn se3_keeps_rotorpys_gains_unless_the_motors_are_too_slow_for_them() {
+        let rotorpy = Gains::default();
+        let se3 = |v: &crate::vehicle::Vehicle, tau: f64, rate: f64| {
+            let act = Actuators {
+                motor_tau: tau,
+                ..v.actuators.unwrap()
+            };
+            vehicle_gains(ControllerKind::Se3, &v.params, Some(&act), rate).unwrap()
+        };
+        let limit = rotorpy.se3_kw / rotorpy.se3_kr;
+        // The Hummingbird's 5 ms, the X500's 12.5 ms and the SIH's 50 ms motors keep
+        // RotorPy's gains at 500 Hz; the Crazyflie's 72 ms are within the share alone, and
+        // 1.1 ms beyond it with the 2 ms period of 500 Hz.
+        for v in [HUMMINGBIRD, PX4_SIH, X500] {
+            let act = v.actuators.unwrap();
+            assert_eq!(se3(&v, act.motor_tau, 500.0), rotorpy, "{}", v.name);
+        }
+        assert_eq!(se3(&CRAZYFLIE, 0.072, 1e9), rotorpy);
+        assert!(se3(&CRAZYFLIE, 0.072, 500.0).se3_kr < rotorpy.se3_kr);
+        for (tau, rate) in [
+            (0.9 * limit, 500.0),
+            (limit, 200.0),
+            (0.15, 500.0),
+            (0.4, 2000.0),
+        ] {
+            let g = se3(&CRAZYFLIE, tau, rate);
+            // The Routh margin kw / ((tau + h) kR) is 1 / SE3_MOTOR_SHARE ...
+            let margin = g.se3_kw / ((tau + 1.0 / rate) * g.se3_kr);
+            assert!(
+                (margin * SE3_MOTOR_SHARE - 1.0).abs() < 1e-12,
+                "{tau}: {margin}"
+            );
+            // ... at RotorPy's damping ratios, the whole law slowed by one factor.
+            let same = |x: f64, y: f64| (x / y - 1.0).abs() < 1e-12;
+            let a = g.se3_kw / rotorpy.se3_kw;
+            assert!(a < 1.0);
+            assert!(same(g.se3_kr, a * a * rotorpy.se3_kr));
+            assert!(
+                same(g.se3_kd_xy, a * rotorpy.se3_kd_xy) && same(g.se3_kd_z, a * rotorpy.se3_kd_z)
+            );
+            assert!(same(g.se3_kp_xy, a * a * rotorpy.se3_kp_xy));
+            assert!(same(g.se3_kp_z, a * a * rotorpy.se3_kp_z));
+            assert!(g.validate().is_ok() && g.check_rate(rate, true).is_ok());
+            // Every controller's gains carry them, for its onboard attitude loop.
+            let act = Actuators {
+                motor_tau: tau,
+                ..CRAZYFLIE.actuators.unwrap()
+            };
+            for kind in ControllerKind::ALL {
+                let k = vehicle_gains(kind, &CRAZYFLIE.params, Some(&act), rate).unwrap();
+                assert_eq!(
+                    (k.se3_kr, k.se3_kw),
+                    (g.se3_kr, g.se3_kw),
+                    "{}",
+                    kind.name()
+                );
+            }
         }
     }
 
