@@ -95,7 +95,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="quadctl", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="quadctl",
+        description="Quadrotor flight control: the paper's adaptive RBF network / integral sliding mode "
+        "controller, its baselines and real vehicles (docs: README.md, docs/).",
+        epilog="Start with: quadctl scenarios; quadctl run crazyflie-helix --out flights; "
+        "quadctl reproduce --out reproduction",
+    )
     sub = p.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="fly one scenario; write .npz, .json and .png files")
