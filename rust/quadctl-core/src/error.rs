@@ -85,6 +85,22 @@ impl CoreError {
     }
 }
 
+/// A number as a message shows it: in full where that is short (`-0.5`, `1200`), with an
+/// exponent where the full form would run to many digits (`-1e200`, `2.5e-9`), so that a
+/// message stays one line for any input.
+struct Num(f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let size = self.0.abs();
+        if size != 0.0 && !(1e-4..1e16).contains(&size) && size.is_finite() {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
 impl fmt::Display for CoreError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -92,7 +108,7 @@ impl fmt::Display for CoreError {
                 field,
                 value,
                 allowed,
-            } => write!(f, "{field} must be {allowed}, got {value}"),
+            } => write!(f, "{field} must be {allowed}, got {}", Num(*value)),
             CoreError::Invalid { field, reason } => write!(f, "{field} {reason}"),
             CoreError::Refused { field, why } => write!(f, "{field}: {why}"),
             CoreError::AboveLimit {
@@ -103,7 +119,9 @@ impl fmt::Display for CoreError {
                 unit,
             } => write!(
                 f,
-                "{field} must be at most {what} ({limit} {unit}), got {value}"
+                "{field} must be at most {what} ({} {unit}), got {}",
+                Num(*limit),
+                Num(*value)
             ),
             CoreError::WrongCount {
                 field,
@@ -137,8 +155,11 @@ impl fmt::Display for CoreError {
                 max,
             } => write!(
                 f,
-                "duration = {duration} s at rate_hz = {rate_hz} Hz is {periods:.0} control periods \
-                 (round(duration * rate_hz)); a flight has 1 to {max:.0}"
+                "duration = {} s at rate_hz = {} Hz is {} control periods \
+                 (round(duration * rate_hz)); a flight has 1 to {max:.0}",
+                Num(*duration),
+                Num(*rate_hz),
+                Num(crate::math::round(*periods))
             ),
             CoreError::TooFastForRate {
                 field,
@@ -243,6 +264,35 @@ mod tests {
             "payload must be finite and >= 0 kg, got -0.5"
         );
         assert!(non_negative_in("payload", f64::INFINITY, "finite").is_err());
+    }
+
+    #[test]
+    fn huge_and_tiny_values_are_shown_with_an_exponent() {
+        let shown = |v: f64| positive("params.m", v).unwrap_err().to_string();
+        assert_eq!(shown(-1e200), "params.m must be finite and > 0, got -1e200");
+        assert_eq!(
+            shown(-2.5e-9),
+            "params.m must be finite and > 0, got -2.5e-9"
+        );
+        assert_eq!(shown(-0.5), "params.m must be finite and > 0, got -0.5");
+        assert_eq!(shown(-1200.0), "params.m must be finite and > 0, got -1200");
+        assert_eq!(shown(0.0), "params.m must be finite and > 0, got 0");
+        assert_eq!(shown(f64::NAN), "params.m must be finite and > 0, got NaN");
+        assert_eq!(
+            shown(f64::NEG_INFINITY),
+            "params.m must be finite and > 0, got -inf"
+        );
+        let e = CoreError::PeriodCount {
+            duration: 1e30,
+            rate_hz: 1000.0,
+            periods: 1e33,
+            max: 1e9,
+        };
+        assert!(
+            e.to_string()
+                .starts_with("duration = 1e30 s at rate_hz = 1000 Hz is 1e33 control periods"),
+            "{e}"
+        );
     }
 
     #[test]
