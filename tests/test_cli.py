@@ -67,6 +67,26 @@ def test_run_csv_writes_every_sample(tmp_path):
     assert np.array_equal(back["tau1"], data["control"][:, 1])
 
 
+@pytest.mark.parametrize(("gains", "status"), [(None, "completed"), ("rule", "completed"), ("paper", "diverged")])
+def test_run_and_sweep_fly_the_gains_that_gains_names(tmp_path, gains, status):
+    """``--gains paper`` flies the paper's gains on the Crazyflie, which lose it at 0.076 s
+    (docs/real-vehicles.md); ``--gains rule`` is the scenario's own default here."""
+    args = [] if gains is None else ["--gains", gains]
+    assert main(["run", "crazyflie-helix", "--controller", "pd-intsmc", "--out", str(tmp_path / "run"), *args]) == 0
+    doc = json.loads((tmp_path / "run" / "crazyflie-helix_pd-intsmc.json").read_text())
+    assert doc["status"] == status
+    s = quadctl.scenario("crazyflie-helix").replace(duration=0.5)
+    (tmp_path / "s.toml").write_text(quadctl.io.scenario_to_toml(s))
+    out = tmp_path / "sweep"
+    sweep = ["sweep", str(tmp_path / "s.toml"), "--n", "2", "--controller", "pd-intsmc", "--out", str(out)]
+    assert main([*sweep, *args]) == 0
+    settings = json.loads(next(out.rglob("manifest.json")).read_text())["settings"]
+    flown = s if gains is None else s.replace(gains=gains)
+    assert settings["scenario_sha256"] == quadctl.batch.scenario_hash(flown, "pd-intsmc")
+    with pytest.raises(SystemExit):
+        main(["run", "crazyflie-helix", "--gains", "tuned"])
+
+
 def test_scenarios_lists_what_ships(capsys):
     assert main(["scenarios"]) == 0
     out = capsys.readouterr().out

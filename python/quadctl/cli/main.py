@@ -21,9 +21,10 @@ from ..flights.python_controllers import load_controller
 from ..flights.simulate import BACKENDS, simulate
 from ..io.results import save_arrays, save_csv, save_metrics
 from ..model.labels import CONTROLLERS, file_stem
-from ..model.scenario_files import builtin_scenarios, resolve_scenario
+from ..model.scenario_files import builtin_scenarios
 from ..studies.real_vehicles import write_report
 from ..studies.reproduce import reproduce
+from .scenario_args import add_gains_arg, scenario_of
 from .sweep import run_sweep
 
 __all__ = ["main", "EXIT_INTERRUPTED"]
@@ -33,7 +34,7 @@ EXIT_INTERRUPTED = 130
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    scenario = resolve_scenario(args.scenario)
+    scenario = scenario_of(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results, written = [], []
@@ -124,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--speed", type=float, default=1.0, help="--animate's simulated seconds per second shown (default 1)"
     )
+    add_gains_arg(run)
     run.set_defaults(func=_cmd_run)
 
     sc = sub.add_parser("scenarios", help="list the shipped scenarios")
@@ -155,6 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--seed", type=int, default=0)
     sw.add_argument("--vary", action="append", default=[], help="NAME=SPEC, e.g. params.m=uniform:0.6:0.9")
     sw.add_argument("--out", default="sweep", help="output folder (default ./sweep)")
+    add_gains_arg(sw)
     sw.set_defaults(func=_cmd_sweep)
     return p
 

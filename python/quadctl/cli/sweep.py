@@ -14,8 +14,8 @@ from ..analysis import plot
 from ..errors import ParameterError
 from ..flights.python_controllers import controller_label, load_controller
 from ..model.labels import file_stem
-from ..model.scenario_files import resolve_scenario
 from ..studies import batch
+from .scenario_args import scenario_of
 
 __all__ = ["parse_vary", "run_sweep", "SUMMARY_METRICS"]
 
@@ -56,7 +56,7 @@ def _summary(table: dict[str, np.ndarray], key: str) -> str:
 def run_sweep(args: argparse.Namespace) -> int:
     """The ``quadctl sweep`` command; after Ctrl-C it prints one line and returns 130, the
     finished chunks staying on disk for the same command to resume."""
-    scenario = resolve_scenario(args.scenario)
+    scenario = scenario_of(args)
     vary = parse_vary(args.vary)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
