@@ -279,9 +279,8 @@ impl PyEpisodes {
                         (j * chunk, e, o, out, ob)
                     });
                 let first = runs.next();
-                // Each further run waits in a slot for whichever thread takes it first: its
-                // own, or the calling thread once it has flown the first run, so a thread the
-                // system refuses to start (or starts late) only costs time.
+                // Each further run waits in a slot for its thread; one whose thread the system
+                // refused stays there, and the calling thread flies it after its own.
                 let slots: Vec<Mutex<Option<Run>>> =
                     runs.map(|run| Mutex::new(Some(run))).collect();
                 let take = |slot: &Mutex<Option<Run>>| {
@@ -291,15 +290,18 @@ impl PyEpisodes {
                     }
                 };
                 std::thread::scope(|scope| {
+                    let mut refused = Vec::new();
                     for slot in &slots {
                         let take = &take;
-                        // A refused thread leaves its run in the slot.
-                        let _ = std::thread::Builder::new().spawn_scoped(scope, move || take(slot));
+                        let thread = std::thread::Builder::new();
+                        if thread.spawn_scoped(scope, move || take(slot)).is_err() {
+                            refused.push(slot);
+                        }
                     }
                     if let Some((at, e, o, out, ob)) = first {
                         work.run(at, e, o, out, ob);
                     }
-                    slots.iter().for_each(take);
+                    refused.into_iter().for_each(take);
                 });
             })
         })
