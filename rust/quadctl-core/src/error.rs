@@ -88,7 +88,7 @@ impl CoreError {
 /// A number as a message shows it: in full where that is short (`-0.5`, `1200`), with an
 /// exponent where the full form would run to many digits (`-1e200`, `2.5e-9`), so that a
 /// message stays one line for any input.
-struct Num(f64);
+pub(crate) struct Num(pub(crate) f64);
 
 impl fmt::Display for Num {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -574,7 +574,11 @@ mod tests {
                 assert_eq!(value.to_bits(), v.to_bits(), "{}", f.name);
                 assert_eq!(
                     e.to_string(),
-                    format!("{} must be {allowed}, got {v}", f.field)
+                    format!(
+                        "{} must be {allowed}, got {}",
+                        f.field,
+                        crate::error::Num(v)
+                    )
                 );
             }
             for v in inside {
