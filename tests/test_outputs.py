@@ -4,6 +4,8 @@ the Rust core against the pure-Python reference."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -72,14 +74,30 @@ def test_attitude_and_rate_outputs_fly_through_the_se3_onboard_loop(scenario, ou
     if output == "thrust-rates" and name != "se3":
         # The IntSMC outer loop with SE3's rate loop inside: within 5 % of the whole cascade.
         assert rms < 1.05 * direct
-    elif (scenario.name, name, output) == ("hummingbird-helix", "rbfnn-intsmc", "thrust-attitude"):
-        # A finding (docs/controllers.md): the SE3 loop takes an attitude setpoint without its
-        # rate, a lag of kw / kR = 86 ms; on the Hummingbird the adaptive law and that lag make
-        # a roll oscillation, 0.108 m RMS. PD/IntSMC through the same loop: 0.53 mm.
-        assert 0.05 < rms < 0.2
     else:
-        # Measured 0.3 - 1.8 mm.
-        assert rms < 2.5e-3
+        # Measured 0.3 - 2.7 mm (the Hummingbird's adaptive law through the attitude setpoint,
+        # with its adaptation placed against the SE3 loop: 2.65 mm).
+        assert rms < 3e-3
+
+
+def test_through_an_attitude_setpoint_the_adaptation_follows_the_onboard_loop():
+    """The SE3 loop tracks an attitude setpoint without its rate, a lag of kw / kR = 86 ms
+    (11.7 rad/s); the Hummingbird's attitude bandwidth under the rule is 15.05 rad/s. With the
+    adaptive mode at w_a / 5 the adaptive law and that lag make a 1 rad roll oscillation (0.108
+    m RMS); the rule places it at 11.7 / 5 rad/s instead (gain_rule::vehicle_gains_flown)."""
+    options = {"output": "thrust-attitude", "attitude_loop": "se3"}
+    rule = HB.vehicle.gains("rbfnn-intsmc", HB.rate_hz, **options)
+    plain = HB.vehicle.gains("rbfnn-intsmc", HB.rate_hz)
+    assert rule.adapt == pytest.approx(plain.adapt * (rule.se3_kr / rule.se3_kw / plain.k_w) ** 2, rel=1e-12)
+    assert dataclasses.replace(rule, adapt=plain.adapt, adapt_emod=plain.adapt_emod) == plain
+    flown = quadctl.simulate(HB, controller=controller(HB, "rbfnn-intsmc", **options))
+    before = quadctl.simulate(HB, controller=controller(HB, "rbfnn-intsmc", gains=plain, **options))
+    roll = (before.t >= 10) & (before.t < 11)
+    assert np.ptp(before.state[roll, 3]) > 0.8 and 0.05 < rms_after_5s(before) < 0.2
+    assert np.ptp(flown.state[roll, 3]) < 0.05 and rms_after_5s(flown) < 3e-3
+    # A scenario with those options flies the same gains, and so does its sweep.
+    s = HB.replace(controller_options=quadctl.ControllerOptions(**options))
+    assert s.gains_for("rbfnn-intsmc") == rule and s.gains_for("pd-intsmc") == HB.gains_for("pd-intsmc")
 
 
 def test_se3_through_its_own_rate_loop_is_se3():

@@ -225,7 +225,14 @@ def gain_fields() -> list[_GainField]:
     """Every gain in the order of the fields of ``Gains``: name, unit, default, range, meaning."""
 
 def vehicle_presets() -> list[dict[str, Any]]: ...
-def vehicle_gains(name: str, params: _Config, actuators: _Config | None, rate_hz: float) -> dict[str, Any]: ...
+def vehicle_gains(
+    name: str,
+    params: _Config,
+    actuators: _Config | None,
+    rate_hz: float,
+    output: str = "thrust-torques",
+    attitude_loop: str | None = None,
+) -> dict[str, Any]: ...
 
 class Episodes:
     def __init__(

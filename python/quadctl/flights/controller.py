@@ -99,7 +99,8 @@ class Controller:
             rate_hz = 1000.0 if self.vehicle.actuators is None else 500.0
         self.rate_hz = check_real("", "rate_hz", rate_hz)  # its range is the core's
         if gains is None:
-            gains = Vehicle(self.vehicle.name, self.params, self.vehicle.actuators).gains(self.name, self.rate_hz)
+            vehicle = Vehicle(self.vehicle.name, self.params, self.vehicle.actuators)
+            gains = vehicle.gains(self.name, self.rate_hz, output, attitude_loop)
         self.gains = gains
         if not isinstance(self.gains, Gains):
             raise ParameterError(f"gains must be a Gains, got {type(self.gains).__name__}")

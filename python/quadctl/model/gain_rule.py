@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..errors import ParameterError
+from .controller_options import ControllerOptions
 from .params import Gains
 
 if TYPE_CHECKING:
@@ -90,10 +91,14 @@ class GainRule:
         """This rule with more ``changes``: a field changed again takes the new value."""
         return GainRule({**self.as_dict(), **dict(changes)})
 
-    def gains(self, vehicle: Vehicle, controller: str, rate_hz: float) -> Gains:
-        """The :class:`~quadctl.Gains` that ``controller`` flies on ``vehicle`` at ``rate_hz``:
-        ``vehicle.gains(controller, rate_hz)`` with the changes applied."""
-        base = vehicle.gains(controller, rate_hz)
+    def gains(
+        self, vehicle: Vehicle, controller: str, rate_hz: float, options: ControllerOptions | None = None
+    ) -> Gains:
+        """The :class:`~quadctl.Gains` that ``controller`` flies on ``vehicle`` at ``rate_hz``
+        with ``options``: ``vehicle.gains(controller, rate_hz, output, attitude_loop)`` with the
+        changes applied."""
+        o = options or ControllerOptions()
+        base = vehicle.gains(controller, rate_hz, o.output, o.attitude_loop)
         return dataclasses.replace(base, **self.as_dict()) if self.changes else base
 
 

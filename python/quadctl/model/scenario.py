@@ -343,11 +343,12 @@ class Scenario:
     def gains_for(self, controller: str) -> Gains:
         """The gains ``controller`` (a built-in name, :data:`quadctl.CONTROLLERS`) flies in
         this scenario: ``gains`` itself if it is a :class:`~quadctl.Gains`; for a
-        :class:`~quadctl.GainRule`, ``vehicle.gains(controller, rate_hz)`` with the rule's
-        changes. Every flight, batch, sweep and environment builds its gains from this."""
+        :class:`~quadctl.GainRule`, ``vehicle.gains(controller, rate_hz)`` (with the
+        scenario's ``controller_options``) and the rule's changes. Every flight, batch, sweep and
+        environment builds its gains from this."""
         if isinstance(self.gains, Gains):
             return self.gains
-        return self.gains.gains(self.vehicle, controller, self.rate_hz)
+        return self.gains.gains(self.vehicle, controller, self.rate_hz, self.controller_options)
 
     def _check_with_the_core(self) -> None:
         """Every range of the scenario's own fields and every rule across fields (the duration,

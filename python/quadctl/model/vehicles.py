@@ -72,13 +72,22 @@ class Vehicle:
         if self.actuators is not None and not isinstance(self.actuators, Actuators):
             raise ParameterError(f"Vehicle.actuators must be an Actuators or None, got {type(self.actuators).__name__}")
 
-    def gains(self, controller: str = "rbfnn-intsmc", rate_hz: float = 500.0) -> Gains:
+    def gains(
+        self,
+        controller: str = "rbfnn-intsmc",
+        rate_hz: float = 500.0,
+        output: str = "thrust-torques",
+        attitude_loop: str | None = None,
+    ) -> Gains:
         """The gains of ``controller`` for this vehicle at ``rate_hz`` by the gain rule of
         ``docs/controllers.md``: from the mass, inertia, rotor authority, motor time constant
-        and the control rate (the paper's gains for a vehicle without actuators)."""
+        and the control rate (the paper's gains for a vehicle without actuators). ``output``
+        and ``attitude_loop`` are the controller's options (:class:`~quadctl.ControllerOptions`):
+        flown on an onboard attitude-setpoint loop, the proposed controller's adaptation follows
+        that loop."""
         rate_hz = check_real("", "rate_hz", rate_hz)  # its range is the core's (check_rate)
         act = None if self.actuators is None else self.actuators.as_dict()
-        raw = _core.vehicle_gains(controller, params_config(self.params), act, rate_hz)
+        raw = _core.vehicle_gains(controller, params_config(self.params), act, rate_hz, output, attitude_loop)
         raw["centers"] = tuple(raw["centers"])
         return Gains(**raw)
 

@@ -534,15 +534,19 @@ fn default_gains<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     gains_dict(py, &quadctl_core::Gains::default())
 }
 
-/// The gain rule (`quadctl_core::controller::gain_rule`): the gains of controller `name` for
-/// vehicle `params` with rotors `actuators` (`None`: the paper's gains) at `rate_hz`.
+/// The gain rule (`quadctl_core::controller::gain_rule::vehicle_gains_flown`): the gains of
+/// controller `name` for vehicle `params` with rotors `actuators` (`None`: the paper's gains)
+/// at `rate_hz`, flown with `output` and `attitude_loop`.
 #[pyfunction]
+#[pyo3(signature = (name, params, actuators, rate_hz, output="thrust-torques", attitude_loop=None))]
 fn vehicle_gains<'py>(
     py: Python<'py>,
     name: &str,
     params: &Bound<'py, PyDict>,
     actuators: Option<&Bound<'py, PyDict>>,
     rate_hz: f64,
+    output: &str,
+    attitude_loop: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let kind = ControllerKind::from_name(name).map_err(|_| unknown_controller(name))?;
     let p = convert::params(params)?;
@@ -552,8 +556,15 @@ fn vehicle_gains<'py>(
             "rate_hz must be finite and > 0, got {rate_hz}"
         )));
     }
-    let g = quadctl_core::controller::gain_rule::vehicle_gains(kind, &p, a.as_ref(), rate_hz)
-        .map_err(errors::core_error)?;
+    let options = convert::options_from("", output, None, attitude_loop)?;
+    let g = quadctl_core::controller::gain_rule::vehicle_gains_flown(
+        kind,
+        &p,
+        a.as_ref(),
+        rate_hz,
+        &options,
+    )
+    .map_err(errors::core_error)?;
     gains_dict(py, &g)
 }
 

@@ -2,7 +2,7 @@
 //! derived from the vehicle's mass, inertia, rotor authority, motor time constant and the
 //! control rate, not tuned per preset. The paper's vehicle (no actuators) keeps the paper's gains.
 
-use super::{ControllerKind, Gains, NetworkInputs};
+use super::{ControllerKind, ControllerOptions, Gains, NetworkInputs, OutputMode};
 use crate::error::CoreError;
 use crate::math::{acos, sqrt};
 use crate::params::QuadParams;
@@ -194,6 +194,42 @@ pub fn vehicle_gains(
     })
 }
 
+/// [`vehicle_gains`] for controller `kind` flown with `options`. Through an onboard attitude
+/// loop that takes an attitude setpoint (`thrust-attitude` with `attitude_loop`), the position
+/// law flies on that loop rather than on its own attitude law; SE3's loop tracks a setpoint
+/// without its rate with the lag `kw / kR` (86 ms with RotorPy's gains), a bandwidth of
+/// `w_loop = kR / kw`. Where that is below the rule's attitude bandwidth `w_a`, the proposed
+/// controller's adaptation is placed against it, as the rule places it against `w_a`:
+/// `A = (w_loop / 5)^2 / |P(0)|^2`, `kappa = 0.1 |P(0)|^2 / (w_loop / 5)`. (With the
+/// adaptive mode at `w_a / 5` the Hummingbird settled into a 1 rad roll oscillation.) The
+/// other controllers have no adaptive mode and keep their gains; so does every controller on
+/// an output its own attitude law flies, and on the paper's vehicle.
+pub fn vehicle_gains_flown(
+    kind: ControllerKind,
+    p: &QuadParams,
+    actuators: Option<&Actuators>,
+    rate_hz: f64,
+    options: &ControllerOptions,
+) -> Result<Gains, CoreError> {
+    let g = vehicle_gains(kind, p, actuators, rate_hz)?;
+    let through_setpoint_loop =
+        options.output == OutputMode::ThrustAttitude && options.attitude_loop.is_some();
+    if actuators.is_none() || kind != ControllerKind::RbfnnIntSmc || !through_setpoint_loop {
+        return Ok(g);
+    }
+    let w_loop = g.se3_kr / g.se3_kw;
+    if w_loop >= g.k_w {
+        return Ok(g);
+    }
+    let lam = w_loop / 5.0;
+    let p2 = basis_norm2_at_rest(&g);
+    Ok(Gains {
+        adapt: lam * lam / p2,
+        adapt_emod: 0.1 * p2 / lam,
+        ..g
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -340,6 +376,60 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn through_an_attitude_setpoint_loop_the_adaptation_follows_that_loop() {
+        let options = |output, attitude_loop| ControllerOptions {
+            output,
+            outer_rate_hz: None,
+            attitude_loop,
+        };
+        let se3_loop = Some(super::super::AttitudeLoopKind::Se3);
+        let setpoint = options(OutputMode::ThrustAttitude, se3_loop);
+        for v in [CRAZYFLIE, HUMMINGBIRD, PX4_SIH, X500] {
+            let act = v.actuators.unwrap();
+            for kind in ControllerKind::ALL {
+                let plain = vehicle_gains(kind, &v.params, Some(&act), 500.0).unwrap();
+                for o in [
+                    ControllerOptions::default(),
+                    options(OutputMode::ThrustRates, se3_loop),
+                    options(OutputMode::ThrustAttitude, None),
+                ] {
+                    let g = vehicle_gains_flown(kind, &v.params, Some(&act), 500.0, &o).unwrap();
+                    assert_eq!(g, plain, "{} {}", v.name, kind.name());
+                }
+                let g = vehicle_gains_flown(kind, &v.params, Some(&act), 500.0, &setpoint).unwrap();
+                let w_loop = plain.se3_kr / plain.se3_kw;
+                if kind != ControllerKind::RbfnnIntSmc || w_loop >= plain.k_w {
+                    assert_eq!(g, plain, "{} {}", v.name, kind.name());
+                    continue;
+                }
+                // The Hummingbird (w_a 15.05) and the X500 (14.95) against SE3's 11.66 rad/s.
+                assert!(v.name == "hummingbird" || v.name == "x500", "{}", v.name);
+                let mode = sqrt(g.adapt * basis_norm2_at_rest(&g));
+                assert!((mode - w_loop / 5.0).abs() < 1e-12);
+                assert!(
+                    (sqrt(plain.adapt * basis_norm2_at_rest(&plain)) - plain.lam).abs() < 1e-12
+                );
+                assert_eq!(
+                    Gains {
+                        adapt: plain.adapt,
+                        adapt_emod: plain.adapt_emod,
+                        ..g
+                    },
+                    plain
+                );
+            }
+        }
+        let paper = vehicle_gains_flown(
+            ControllerKind::RbfnnIntSmc,
+            &PAPER.params,
+            None,
+            1000.0,
+            &setpoint,
+        );
+        assert_eq!(paper.unwrap(), Gains::default());
     }
 
     #[test]
