@@ -10,6 +10,7 @@ import numpy as np
 from .. import _core
 from ..errors import ParameterError
 from ..model.config import gains_config, params_config
+from ..model.controller_options import check_option_types
 from ..model.labels import check_controller
 from ..model.params import Gains, QuadParams, check_real
 from ..model.vehicles import Vehicle
@@ -98,6 +99,7 @@ class Controller:
         if rate_hz is None:
             rate_hz = 1000.0 if self.vehicle.actuators is None else 500.0
         self.rate_hz = check_real("", "rate_hz", rate_hz)  # its range is the core's
+        check_option_types("", output, attitude_loop)
         if gains is None:
             vehicle = Vehicle(self.vehicle.name, self.params, self.vehicle.actuators)
             gains = vehicle.gains(self.name, self.rate_hz, output, attitude_loop)
@@ -105,12 +107,6 @@ class Controller:
         if not isinstance(self.gains, Gains):
             raise ParameterError(f"gains must be a Gains, got {type(self.gains).__name__}")
         actuators = None if self.vehicle.actuators is None else self.vehicle.actuators.as_dict()
-        if not isinstance(output, str):
-            raise ParameterError(f"output must be a string, got {type(output).__name__}", "output")
-        if attitude_loop is not None and not isinstance(attitude_loop, str):
-            raise ParameterError(
-                f"attitude_loop must be a string or None, got {type(attitude_loop).__name__}", "attitude_loop"
-            )
         if outer_rate_hz is not None:
             outer_rate_hz = check_real("", "outer_rate_hz", outer_rate_hz)  # its range is the core's
         self._core = _core.Controller(

@@ -11,7 +11,20 @@ from .. import _core
 from ..errors import ParameterError
 from .params import check_real
 
-__all__ = ["ControllerOptions"]
+__all__ = ["ControllerOptions", "check_option_types"]
+
+
+def check_option_types(prefix: str, output: object, attitude_loop: object) -> None:
+    """``output`` a string and ``attitude_loop`` a string or ``None``, the errors naming
+    ``<prefix>output`` and ``<prefix>attitude_loop`` (the names themselves are the core's to
+    check)."""
+    if not isinstance(output, str):
+        raise ParameterError(f"{prefix}output must be a string, got {type(output).__name__}", f"{prefix}output")
+    if attitude_loop is not None and not isinstance(attitude_loop, str):
+        raise ParameterError(
+            f"{prefix}attitude_loop must be a string or None, got {type(attitude_loop).__name__}",
+            f"{prefix}attitude_loop",
+        )
 
 
 @dataclass(frozen=True)
@@ -37,16 +50,7 @@ class ControllerOptions:
     attitude_loop: str | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.output, str):
-            raise ParameterError(
-                f"ControllerOptions.output must be a string, got {type(self.output).__name__}",
-                "ControllerOptions.output",
-            )
-        if self.attitude_loop is not None and not isinstance(self.attitude_loop, str):
-            raise ParameterError(
-                f"ControllerOptions.attitude_loop must be a string or None, got {type(self.attitude_loop).__name__}",
-                "ControllerOptions.attitude_loop",
-            )
+        check_option_types("ControllerOptions.", self.output, self.attitude_loop)
         if self.outer_rate_hz is not None:
             rate = check_real("ControllerOptions", "outer_rate_hz", self.outer_rate_hz)
             object.__setattr__(self, "outer_rate_hz", rate)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, fields
 from .. import _core
 from ..errors import ParameterError
 from .config import params_config
+from .controller_options import check_option_types
 from .params import Gains, QuadParams, check_real, check_with_the_core
 
 __all__ = ["Actuators", "Vehicle", "LAYOUTS", "vehicle", "vehicles"]
@@ -86,6 +87,7 @@ class Vehicle:
         flown on an onboard attitude-setpoint loop, the proposed controller's adaptation follows
         that loop."""
         rate_hz = check_real("", "rate_hz", rate_hz)  # its range is the core's (check_rate)
+        check_option_types("", output, attitude_loop)
         act = None if self.actuators is None else self.actuators.as_dict()
         raw = _core.vehicle_gains(controller, params_config(self.params), act, rate_hz, output, attitude_loop)
         raw["centers"] = tuple(raw["centers"])
