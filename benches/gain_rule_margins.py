@@ -56,11 +56,16 @@ def draw_vehicles(n: int, seed: int = 2026) -> list[tuple[quadctl.Vehicle, float
     return out
 
 
-def rule_gains(vehicle: quadctl.Vehicle, controller: str, rate_hz: float, motor_limit: float | None) -> quadctl.Gains:
+def rule_gains(
+    vehicle: quadctl.Vehicle, controller: str, rate_hz: float, motor_limit: float | None, rotorpy_se3: bool = False
+) -> quadctl.Gains:
     """The gain rule's gains, or (``motor_limit`` given) the rule's with the attitude bandwidth's
     motor limit ``0.8 / tau_m`` replaced by ``motor_limit / tau_m`` and every gain the rule
     derives from the bandwidth derived again (docs/controllers.md, "A gain rule for any
-    vehicle"; the rate and authority limits unchanged)."""
+    vehicle"; the rate and authority limits unchanged). ``rotorpy_se3``: SE3 with RotorPy's
+    gains on every vehicle, as the rule gave it before it slowed SE3 on slow motors."""
+    if controller == "se3" and rotorpy_se3:
+        return quadctl.Gains()
     g = vehicle.gains(controller, rate_hz)
     if motor_limit is None or controller == "se3":
         return g
@@ -128,6 +133,7 @@ def main() -> None:
         default=None,
         help="the rule with w_a <= MOTOR_LIMIT / tau_m instead of 0.8 / tau_m; also flies the payload helix",
     )
+    parser.add_argument("--rotorpy-se3", action="store_true", help="SE3 with RotorPy's gains on every vehicle")
     args = parser.parse_args()
     controllers = args.controller or ["rbfnn-intsmc", "se3"]
     drawn = draw_vehicles(args.n, args.seed)
@@ -138,7 +144,7 @@ def main() -> None:
         unstable = []
         binding, wa_tau = [], np.zeros(len(drawn))
         for k, (v, rate) in enumerate(drawn):
-            gains = rule_gains(v, name, rate, args.motor_limit)
+            gains = rule_gains(v, name, rate, args.motor_limit, args.rotorpy_se3)
             binding.append(bound_by(v, rate, gains.k_w, args.motor_limit))
             wa_tau[k] = gains.k_w * v.actuators.motor_tau
             r = margins(name, v, rate, gains, substeps=substeps_for(v, rate))
@@ -147,6 +153,8 @@ def main() -> None:
             gm[k] = [r.channels[c].gain_margin_db for c in CHANNELS]
             pm[k] = [r.channels[c].phase_margin_deg for c in CHANNELS]
         rule = "gain rule" if args.motor_limit is None else f"gain rule with w_a <= {args.motor_limit:g} / tau_m"
+        if name == "se3" and args.rotorpy_se3:
+            rule = "RotorPy's gains"
         slowest = min((drawn[k][0].actuators.motor_tau for k in unstable), default=math.nan)
         print(
             f"\n{name}: {len(drawn)} vehicles (seed {args.seed}), {rule}, weights held; unstable: {len(unstable)}"

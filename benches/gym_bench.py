@@ -2,6 +2,7 @@
 
     python3 benches/gym_bench.py            # about 30 s
     python3 benches/gym_bench.py --quick    # fewer repeats
+    python3 benches/gym_bench.py --only-workers --rounds 7   # 1 against 2 workers only
 
 The process is pinned to one CPU. For each configuration, a vector environment of N = 256
 vehicles (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``) takes 200 policy
@@ -138,12 +139,32 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
     parser.add_argument("--num-envs", type=int, default=256)
+    parser.add_argument("--only-workers", action="store_true", help="only the 1 against 2 workers section")
+    parser.add_argument("--rounds", type=int, default=None, help="rounds of the workers section (default 7)")
     args = parser.parse_args()
     cores = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
     pinned = pin_to_one_core()
     print(f"quadctl {quadctl.__version__}, gymnasium {gymnasium.__version__}, Python {platform.python_version()}")
     print(f"CPU: {platform.processor() or platform.machine()}, {os.cpu_count()} logical cores, {pinned}")
     n, steps, repeats = args.num_envs, 200, 5 if args.quick else 15
+    if not args.only_workers:
+        bench_environments(n, steps, repeats)
+    if cores is None or len(cores) < 2:
+        print("\nWorkers: skipped (fewer than two cores)")
+        return
+    os.sched_setaffinity(0, cores)
+    rounds = args.rounds or (3 if args.quick else 7)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"\nWorkers, N = {n}, {len(cores)} cores, load average {load:.2f}, {rounds} rounds (env-steps/s)")
+    print(f"  {'environment':<18} {'options':<72} {'1 worker':>10} {'2 workers':>10} {'ratio':>6}  same results")
+    for env_id, options in WORKER_CONFIGS:
+        one, two, ratio, same = bench_workers(env_id, options, n, steps, rounds)
+        opts = ", ".join(f"{k}={v}" for k, v in options.items())
+        print(f"  {env_id:<18} {opts:<72} {one:10,.0f} {two:10,.0f} {ratio:6.2f}  {'yes' if same else 'NO'}")
+
+
+def bench_environments(n: int, steps: int, repeats: int) -> None:
+    """The vector environments' and the single environment's steps per second."""
     print(f"\nVector environments, N = {n}, {steps} steps per repeat, {repeats} repeats (env-steps/s)")
     print(f"  {'environment':<18} {'options':<72} {'median':>10} {'min':>10}  episode ends")
     worst = float("inf")
@@ -161,18 +182,6 @@ def main() -> None:
         print(f"  {env_id:<18} {opts:<72} {med:10,.0f} {low:10,.0f}  {ended}")
     med, low = bench_single(2000, repeats)
     print(f"\nSingle environment (gymnasium.make, quadctl/Hover-v0): median {med:,.0f} steps/s, min {low:,.0f}")
-    if cores is None or len(cores) < 2:
-        print("\nWorkers: skipped (fewer than two cores)")
-        return
-    os.sched_setaffinity(0, cores)
-    rounds = 3 if args.quick else 7
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"\nWorkers, N = {n}, {len(cores)} cores, load average {load:.2f}, {rounds} rounds (env-steps/s)")
-    print(f"  {'environment':<18} {'options':<72} {'1 worker':>10} {'2 workers':>10} {'ratio':>6}  same results")
-    for env_id, options in WORKER_CONFIGS:
-        one, two, ratio, same = bench_workers(env_id, options, n, steps, rounds)
-        opts = ", ".join(f"{k}={v}" for k, v in options.items())
-        print(f"  {env_id:<18} {opts:<72} {one:10,.0f} {two:10,.0f} {ratio:6.2f}  {'yes' if same else 'NO'}")
 
 
 if __name__ == "__main__":

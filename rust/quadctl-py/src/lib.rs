@@ -551,11 +551,6 @@ fn vehicle_gains<'py>(
     let kind = ControllerKind::from_name(name).map_err(|_| unknown_controller(name))?;
     let p = convert::params(params)?;
     let a = actuators.map(convert::actuators).transpose()?;
-    if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return Err(parameter_error(format!(
-            "rate_hz must be finite and > 0, got {rate_hz}"
-        )));
-    }
     let options = convert::options_from("", output, None, attitude_loop)?;
     let g = quadctl_core::controller::gain_rule::vehicle_gains_flown(
         kind,
